@@ -1,0 +1,69 @@
+"""The Derivation object, its documents, JSON and the derive command."""
+import json
+import shutil
+import subprocess
+
+import pytest
+import sympy as sp
+
+from chainsplit.cli import main
+from theory import derive, parse_dim
+from theory.report import to_json_dict, to_latex, to_markdown
+
+
+def test_cached():
+    assert derive() is derive("D")
+    assert derive(3) is derive(3)
+
+
+@pytest.mark.parametrize("bad", [1, 0, -3, "x", "2.5", 2.5, "", "D2"])
+def test_bad_dim(bad):
+    with pytest.raises(ValueError, match="dim must be an integer >= 2"):
+        parse_dim(bad)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_concrete_equals_substitution(dim):
+    d, c = derive(), derive(dim)
+    Dsym = sp.Symbol("D", positive=True)
+    for key in ("K1", "K2", "A", "B", "poisson", "lame_ratio", "weak_limit", "strong_limit"):
+        assert sp.simplify(c.results[key] - d.results[key].subs(Dsym, dim)) == 0
+
+
+def test_json_keys_parse():
+    js = to_json_dict(derive())
+    for key in ("dim", "K1", "K2", "A", "B", "poisson", "lame_ratio"):
+        sp.sympify(js[key])
+    assert len(js["poisson_bounds"]) == 2
+    D, a0, a2 = sp.symbols("D a0 a2")
+    nu = sp.sympify(js["poisson"])
+    # alpha = 0 < beta puts nu on the classical bound 1/(D-1)
+    assert sp.simplify(nu.subs({D: 3, a0: 1, a2: 1 - sp.Rational(1, 10**6)}) - sp.Rational(1, 2)) == 0
+
+
+def test_documents_have_every_step_and_notes():
+    d = derive()
+    md, tex = to_markdown(d), to_latex(d)
+    assert md.count("$$") == 2 * len(d.steps)
+    assert "cos^2" in md and "thermodynamical bound" in md
+    assert tex.count(r"\begin{equation*}") == len(d.steps)
+
+
+@pytest.mark.skipif(shutil.which("pdflatex") is None, reason="no LaTeX on this machine")
+def test_latex_compiles(tmp_path):
+    (tmp_path / "d.tex").write_text(to_latex(derive(3)))
+    r = subprocess.run(["pdflatex", "-interaction=nonstopmode", "d.tex"], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout[-2000:]
+
+
+def test_cli_derive(tmp_path, capsys):
+    assert main(["derive", "--dim", "3", "--out", str(tmp_path), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["K1"] == "1/15"
+    assert (tmp_path / "derivation_D3.md").exists() and (tmp_path / "derivation_D3.tex").exists()
+
+
+def test_cli_derive_bad_dim(capsys):
+    assert main(["derive", "--dim", "1"]) == 2
+    assert "dim must be an integer >= 2" in capsys.readouterr().err
