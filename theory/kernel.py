@@ -93,6 +93,22 @@ def independent_split() -> PlanarSplit:
 
 
 @lru_cache(maxsize=None)
+def independent_alpha_product() -> sp.Expr:
+    """alpha integrand of the independent split as a product, smooth at the corner.
+
+    ``sin t1 + sin t2 - sin(t1+t2) = 4 sin(t1/2) sin(t2/2) sin((t1+t2)/2)`` turns
+    ``sum_i w_i - 1`` into ``2 sin(t1/2) sin(t2/2) / cos((t1+t2)/2)``: no 0/0 at
+    t1 = t2 = 0 and the only singularity, t1 + t2 = pi, explicit.  The equality with
+    the force-balance form is proven here by SymPy (fu + simplify), not assumed.
+    """
+    s = independent_split()
+    prod = 2 * sp.sin(theta1 / 2) * sp.sin(theta2 / 2) / sp.cos((theta1 + theta2) / 2)
+    if sp.simplify(sp.fu(s.alpha_integrand() - prod)) != 0:
+        raise ArithmeticError("product form of the independent-split alpha integrand failed")
+    return prod
+
+
+@lru_cache(maxsize=None)
 def scattering_tensor() -> dict[str, sp.Expr]:
     """``int dn n_a n_b Psi/(n.n') = A delta_ab + B n'_a n'_b`` for symbolic D.
 
@@ -124,5 +140,9 @@ def scaled(expr: sp.Expr, variables: tuple, new_vars: tuple) -> sp.Expr:
 
 
 def near_half_pi(expr: sp.Expr, var) -> sp.Expr:
-    """``expr`` with ``var = pi/2 - u``: cos(var) becomes sin(u), exact near pi/2."""
-    return sp.simplify(expr.subs(var, sp.pi / 2 - u))
+    """``expr`` with ``var = pi/2 - u``: cos(var) becomes sin(u), exact near pi/2.
+
+    Deliberately not simplified: simplification recombines the half-angle factors
+    into differences that cancel.
+    """
+    return expr.subs(var, sp.pi / 2 - u)

@@ -1,0 +1,62 @@
+"""The Poisson ratio nu(theta_M; D, law) from the derived expression.
+
+nu is taken from ``theory`` (the cancellation-free form in alpha, beta) through
+``lambdify``; where a0 diverges the derived strong-scattering limit is used.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import mpmath as mp
+import sympy as sp
+
+from theory import derive
+from theory.indices import D
+from theory.kernel import alpha, beta
+
+from .moments import Moments, moments
+
+
+@lru_cache(maxsize=None)
+def nu_function(kind: str = "mpmath"):
+    """nu(D, alpha, beta) lambdified from the derivation (mpmath or numpy)."""
+    expr = derive().results["poisson_alpha_beta"]
+    return sp.lambdify((D, alpha, beta), expr, kind)
+
+
+@lru_cache(maxsize=None)
+def limit_function(which: str):
+    """The weak ('weak') or strong ('strong') limit as a function of D (exact SymPy)."""
+    expr = derive().results[f"{which}_limit"]
+    return lambda dim: expr.subs(D, dim)
+
+
+@dataclass
+class PoissonResult:
+    """nu with the moments it came from and an error estimate (mpf)."""
+
+    nu: mp.mpf
+    error: mp.mpf
+    moments: Moments
+
+
+def nu(law, theta_max, dim: int = 2, digits: int = 15) -> PoissonResult:
+    """nu(theta_M) for ``law`` in ``dim`` dimensions, to ``digits`` significant digits.
+
+    At theta_M = pi/2 for a law whose a0 diverges this is the exact strong limit
+    3/(D-1); otherwise it is the derived nu at the computed alpha, beta.
+    """
+    m = moments(law, theta_max, dim, digits)
+    with mp.workdps(digits + 12):
+        if m.diverges:
+            return PoissonResult(mp.mpf(sp.N(limit_function("strong")(dim), digits + 12)), mp.mpf(0), m)
+        f = nu_function()
+        a, b = m.alpha_scaled, m.beta_scaled
+        val = f(dim, a, b)
+        # first-order propagation of the quadrature errors through nu(alpha, beta)
+        h = mp.mpf(10) ** (-(digits + 6))
+        da = (f(dim, a * (1 + h), b) - val) / (a * h) if a else 0
+        db = (f(dim, a, b * (1 + h)) - val) / (b * h) if b else 0
+        err = abs(da) * m.error["alpha_scaled"] + abs(db) * m.error["beta_scaled"]
+    return PoissonResult(val, err, m)
