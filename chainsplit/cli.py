@@ -45,6 +45,97 @@ def cmd_derive(args) -> int:
     return 0
 
 
+# moments and nu -------------------------------------------------------------
+def _moments_record(args) -> dict:
+    import mpmath as mp
+
+    from numerics.laws import check_dim, get_law
+    from numerics.moments import check_digits
+    from numerics.poisson import nu
+
+    try:
+        law = get_law(args.law)
+        dim = check_dim(args.dim, "--dim", law.min_dim, law.max_dim)
+        digits = check_digits(args.digits)
+        ang = law.check(args.theta_max, dim)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    t0 = time.perf_counter()
+    r = nu(law, ang, dim, digits)
+    m = r.moments
+    fmt = lambda x: "inf" if mp.isinf(x) else mp.nstr(x, digits, strip_zeros=False)  # noqa: E731
+    err = lambda x: "inf" if mp.isinf(x) else mp.nstr(x, 3)  # noqa: E731
+    return {
+        "law": law.name, "dim": dim, "theta_max": ang.text,
+        "theta_max_rad": mp.nstr(ang.mpf(digits + 5), digits), "digits": digits,
+        "a0": fmt(m.a0), "a2": fmt(m.a2), "alpha": fmt(m.alpha), "beta": fmt(m.beta),
+        "nu": fmt(r.nu), "a0_diverges": m.diverges,
+        "error": {"alpha": err(m.error["alpha"]), "beta": err(m.error["beta"]),
+                  "a0": err(m.error["alpha"]), "a2": err(m.error["beta"]), "nu": err(r.error)},
+        "seconds": round(time.perf_counter() - t0, 6),
+    }
+
+
+def cmd_moments(args) -> int:
+    rec = _moments_record(args)
+    if not args.show_nu:
+        rec.pop("nu")
+        rec["error"].pop("nu")
+    if args.json:
+        print(json.dumps(rec, indent=2))
+    else:
+        keys = ["a0", "a2", "alpha", "beta"] + (["nu"] if args.show_nu else [])
+        print(f"law {rec['law']}, D = {rec['dim']}, theta_max = {rec['theta_max']} "
+              f"({rec['theta_max_rad']} rad), {rec['digits']} digits")
+        for k in keys:
+            print(f"  {k:6s} = {rec[k]}   (error estimate {rec['error'][k]})")
+    return 0
+
+
+def _add_law_options(p, law_default="symmetric-uniform-angle"):
+    p.add_argument("--law", default=law_default,
+                   help="symmetric-uniform-angle, symmetric-uniform-cap or independent-angles")
+    p.add_argument("--theta-max", required=True, dest="theta_max",
+                   help="maximum split angle: '30deg', radians ('0.5'), or 'pi/2 - 1e-12'")
+    p.add_argument("--dim", type=int, default=2, help="dimension D >= 2 (default 2)")
+    p.add_argument("--digits", type=int, default=15, help="significant digits (default 15)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def cmd_plot_nu(args) -> int:
+    from paper_checks.fig6_poisson import plot_nu
+
+    try:
+        dims = [int(x) for x in args.dims.split(",")]
+    except ValueError:
+        raise UsageError(f"--dims must be a comma-separated list of integers >= 2, got {args.dims!r}") from None
+    try:
+        files = plot_nu(dims=dims, laws=args.law or ["symmetric-uniform-angle"], out=args.out)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    print("wrote " + ", ".join(str(f) for f in files))
+    return 0
+
+
+# bench ----------------------------------------------------------------------
+def cmd_bench(args) -> int:
+    out = _out_dir(args.out)
+    if args.what == "accuracy":
+        from numerics import bench
+
+        rows = bench.accuracy_table(quick=args.quick)
+        files = bench.write_report(rows, out)
+        tg = bench.targets()
+        with open(out / "bench_accuracy.md", "a") as fh:
+            fh.write("\n## Speed targets (medians, this run)\n\n| what | seconds |\n|---|---|\n")
+            for k, v in tg.items():
+                fh.write(f"| {k} | {v:.4g} |\n")
+        print((out / "bench_accuracy.md").read_text())
+        print("wrote " + ", ".join(str(f) for f in files))
+        return 0
+    raise UsageError(f"bench must be 'accuracy' or 'mc', got {args.what!r}")
+
+
 # reproduce ------------------------------------------------------------------
 REPRODUCE_STEPS: list = []  # (name, callable(out_dir) -> str summary); extended below
 
@@ -62,7 +153,15 @@ def _step_derive(out: Path) -> str:
     return "derivation.md/.tex/.json for D, 2, 3"
 
 
+def _step_plot_nu(out: Path) -> str:
+    from paper_checks.fig6_poisson import plot_nu
+
+    files = plot_nu(dims=[2, 3], laws=["symmetric-uniform-angle"], out=out / "fig6_poisson.png")
+    return ", ".join(f.name for f in files)
+
+
 REPRODUCE_STEPS.append(("derive", _step_derive))
+REPRODUCE_STEPS.append(("plot-nu", _step_plot_nu))
 
 
 def cmd_reproduce(args) -> int:
@@ -84,6 +183,26 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--out", default=None, help="output folder (default results/)")
     d.add_argument("--json", action="store_true", help="print the results as one JSON object")
     d.set_defaults(func=cmd_derive)
+
+    m = sub.add_parser("moments", help="a0, a2, alpha, beta of a split law by quadrature")
+    _add_law_options(m)
+    m.set_defaults(func=cmd_moments, show_nu=False)
+
+    n = sub.add_parser("nu", help="the Poisson ratio nu(theta_max) (with the moments)")
+    _add_law_options(n)
+    n.set_defaults(func=cmd_moments, show_nu=True)
+
+    pn = sub.add_parser("plot-nu", help="the paper's Figure 6: nu against theta_max")
+    pn.add_argument("--dims", default="2,3", help="comma-separated dimensions (default 2,3)")
+    pn.add_argument("--law", action="append", help="law (repeatable; default symmetric-uniform-angle)")
+    pn.add_argument("--out", default="results/fig6_poisson.png", help="PNG path (a PDF is written beside it)")
+    pn.set_defaults(func=cmd_plot_nu)
+
+    b = sub.add_parser("bench", help="benchmarks: accuracy against time ('accuracy')")
+    b.add_argument("what", choices=["accuracy"], help="which benchmark")
+    b.add_argument("--out", default=None, help="output folder (default results/)")
+    b.add_argument("--quick", action="store_true", help="fewer repeats")
+    b.set_defaults(func=cmd_bench)
 
     r = sub.add_parser("reproduce", help="the main job: every step into the results folder")
     r.add_argument("--out", default=None, help="output folder (default results/)")

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import mpmath as mp
 import numpy as np
@@ -152,15 +152,14 @@ class SymmetricLaw(SplitLaw):
         return sp.sympify(self.density).subs(D_SYM, dim)
 
     def diverges_at_half_pi(self, dim: int) -> bool:
-        """Does a0 diverge as theta_M -> pi/2?  a0 = <1/cos theta> is finite iff
-        ``density(pi/2 - u) / sin(u)`` is integrable at u = 0, i.e. iff the density
-        vanishes at pi/2 (we test the limit of density(pi/2 - u) / u^(1/2))."""
-        rho = self.density_at(dim)
-        at = sp.limit(rho.subs(THETA, sp.pi / 2 - U), U, 0, "+")
-        if at != 0:
-            return True
-        lim = sp.limit(rho.subs(THETA, sp.pi / 2 - U) * sp.log(1 / U), U, 0, "+")
-        return bool(lim != 0)
+        """Does a0 diverge as theta_M -> pi/2?
+
+        a0 = <1/cos theta> is finite iff ``density(pi/2 - u) / u`` is integrable at
+        u = 0.  Decided analytically by SymPy: it diverges if the density does not
+        vanish at pi/2, or vanishes as slowly as 1/log(1/u) (limit of
+        density * log(1/u) nonzero); a density vanishing like a power of u converges.
+        """
+        return _symmetric_diverges(self.density_at(dim))
 
     @cached_property
     def _split(self):
@@ -197,6 +196,14 @@ class SymmetricLaw(SplitLaw):
             h = 2 * np.sin(theta_max / 2) ** 2
             return lambda x: 2 * np.arcsin(np.sqrt(np.clip(x * h / 2, 0, 1)))
         return _tabulated_inverse_cdf(sp.lambdify(THETA, rho, "numpy"), theta_max)
+
+
+@lru_cache(maxsize=None)
+def _symmetric_diverges(rho: sp.Expr) -> bool:
+    r = rho.subs(THETA, sp.pi / 2 - U)
+    if sp.limit(r, U, 0, "+") != 0:
+        return True
+    return bool(sp.limit(r * sp.log(1 / U), U, 0, "+") != 0)
 
 
 def _tabulated_inverse_cdf(rho, theta_max: float, n: int = 4097):
@@ -258,11 +265,10 @@ class PlanarLaw(SplitLaw):
     def diverges_at_half_pi(self, dim: int) -> bool:
         """With a bounded density the only singularity of a0 is the corner
         theta_1 = theta_2 = pi/2 where 1/cos((t1+t2)/2) ~ 2/(u1+u2); in two dimensions
-        that is integrable, so a0 stays finite at theta_M = pi/2."""
-        rho = sp.sympify(self.density)
-        corner = sp.limit(sp.limit(rho.subs({kernel.theta1: sp.pi / 2 - U, kernel.theta2: sp.pi / 2 - U}),
-                                   U, 0, "+"), U, 0)
-        return bool(corner.is_infinite)
+        that is integrable (the Duffy map turns it into a bounded integrand), so a0 stays
+        finite at theta_M = pi/2.  A density unbounded at the corner is reported as
+        divergent, conservatively."""
+        return _planar_diverges(sp.sympify(self.density))
 
     @cached_property
     def _split(self):
@@ -296,6 +302,12 @@ class PlanarLaw(SplitLaw):
     @cached_property
     def _w2(self):
         return sp.lambdify((kernel.theta1, kernel.theta2), self._split.weights[1], "numpy")
+
+
+@lru_cache(maxsize=None)
+def _planar_diverges(rho: sp.Expr) -> bool:
+    corner = sp.limit(rho.subs({kernel.theta1: sp.pi / 2 - U, kernel.theta2: sp.pi / 2 - U}), U, 0, "+")
+    return bool(corner.is_infinite)
 
 
 _PLANAR_CACHE: dict = {}

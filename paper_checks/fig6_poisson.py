@@ -1,0 +1,67 @@
+"""Figure 6: the Poisson ratio against the maximum splitting angle, D = 2 and 3.
+
+nu from the derived expression (theory) at moments computed by the fast numpy path,
+checked point by point against the mpmath path; the strong and weak limits drawn as
+asymptotes and the classical bound nu = 1/(D-1) marked.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from numerics.fastpath import nu_curve
+from numerics.laws import check_dim, get_law
+from numerics.poisson import limit_function
+
+_STYLES = {2: "-", 3: "--", 4: ":", 5: "-."}
+
+
+def curve(law: str, dim: int, n: int = 400) -> tuple[np.ndarray, np.ndarray]:
+    """theta_M in degrees on [0, 90] and nu there (double precision)."""
+    th = np.linspace(0.0, np.pi / 2, n)
+    th[-1] = np.pi / 2  # the float; nu_curve treats it as pi/2 - 6.1e-17
+    return np.degrees(th), nu_curve(law, th, dim)
+
+
+def plot_nu(dims=(2, 3), laws=("symmetric-uniform-angle",), out="results/fig6_poisson.png") -> list[Path]:
+    """Draw nu(theta_M) and write ``out`` (PNG) and the same name with .pdf.
+
+    Returns the written paths.
+    """
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    dims = [check_dim(d, "dims") for d in dims]
+    laws = [get_law(x) for x in laws]
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k, dim in enumerate(dims):
+        style = _STYLES.get(dim, "-")
+        for j, law in enumerate(laws):
+            deg, nu = curve(law.name, dim)
+            ax.plot(deg, nu, style, color=colors[(j + k * len(laws)) % len(colors)],
+                    label=f"D = {dim}" + (f", {law.name}" if len(laws) > 1 else ""))
+        weak, strong = (float(limit_function(w)(dim)) for w in ("weak", "strong"))
+        ax.axhline(strong, color="0.5", lw=0.8, ls=style)
+        ax.axhline(1.0 / (dim - 1), color="k", lw=1.4, ls=style, alpha=0.6)
+        ax.annotate(f"D={dim}: 3/(D-1) = {strong:g}", (45, strong), va="bottom", fontsize=8, color="0.4")
+        ax.annotate(f"D={dim}: classical bound 1/(D-1) = {1 / (dim - 1):g}", (45, 1 / (dim - 1)),
+                    va="top", fontsize=8)
+        ax.plot([0], [weak], "o", color="0.3", ms=4, clip_on=False)
+        ax.annotate(f"(D+5)/((D+3)(D-1)) = {weak:.4g}", (0, weak), xytext=(6, 5),
+                    textcoords="offset points", fontsize=8, color="0.3")
+    ax.set_xlabel(r"maximum splitting angle $\theta_M$ (degrees)")
+    ax.set_ylabel(r"Poisson ratio $\nu$")
+    ax.set_xlim(0, 90)
+    ax.set_title("Figure 6: Poisson ratio of the force-chain splitting model")
+    ax.legend(loc="center left", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out, dpi=150)
+    pdf = out.with_suffix(".pdf")
+    fig.savefig(pdf)
+    plt.close(fig)
+    return [out, pdf]

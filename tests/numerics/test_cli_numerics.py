@@ -1,0 +1,39 @@
+"""moments, nu and plot-nu on the command line."""
+import json
+
+import mpmath as mp
+import pytest
+
+from chainsplit.cli import main
+
+
+def test_nu_json(capsys):
+    assert main(["nu", "--theta-max", "30deg", "--dim", "3", "--digits", "25", "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    for key in ("law", "dim", "theta_max", "digits", "a0", "a2", "alpha", "beta", "nu", "error"):
+        assert key in rec
+    assert rec["digits"] == 25 and len(rec["nu"].replace(".", "").lstrip("0")) == 25
+    # a0 = atanh(sin th)/th for the uniform-angle law (closed form)
+    with mp.workdps(40):
+        th = mp.pi / 6
+        assert abs(mp.mpf(rec["a0"]) - mp.atanh(mp.sin(th)) / th) < mp.mpf(10) ** -24
+
+
+def test_a0_inf(capsys):
+    assert main(["moments", "--theta-max", "pi/2", "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["a0"] == "inf" and "nu" not in rec
+
+
+@pytest.mark.parametrize("args,word", [(["--theta-max=-1deg"], "theta_max"), (["--theta-max", "nan"], "theta_max"),
+                                       (["--theta-max", "1", "--dim", "1"], "--dim"),
+                                       (["--theta-max", "1", "--law", "x"], "law")])
+def test_errors(args, word, capsys):
+    assert main(["nu", *args]) == 2
+    assert word in capsys.readouterr().err
+
+
+def test_plot_nu(tmp_path, capsys):
+    assert main(["plot-nu", "--dims", "2,3", "--out", str(tmp_path / "f.png")]) == 0
+    assert (tmp_path / "f.png").stat().st_size > 10_000 and (tmp_path / "f.pdf").exists()
+    assert main(["plot-nu", "--dims", "2,x"]) == 2

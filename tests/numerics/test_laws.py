@@ -1,0 +1,80 @@
+"""Split laws: validation, force balance of sampled children, sampled moments vs quadrature."""
+import math
+
+import numpy as np
+import pytest
+
+from numerics.laws import LAWS, get_law, symmetric_law
+from numerics.moments import moments
+
+
+@pytest.mark.parametrize("name", sorted(LAWS))
+@pytest.mark.parametrize("dim", [2, 3])
+def test_children_balance_force(name, dim):
+    law = get_law(name)
+    rng = np.random.default_rng(11)
+    n = 2000
+    d = rng.standard_normal((n, dim))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    w, kids = law.children(rng, d, math.radians(40), dim)
+    assert w.shape == (n, 2) and kids.shape == (n, 2, dim)
+    assert np.all(w > 0)
+    np.testing.assert_allclose(np.linalg.norm(kids, axis=2), 1, atol=1e-14)
+    np.testing.assert_allclose(np.einsum("ni,nij->nj", w, kids), d, atol=1e-12)
+    cos = np.einsum("nij,nj->ni", kids, d)
+    assert np.all(cos >= math.cos(math.radians(40)) - 1e-12)
+
+
+@pytest.mark.parametrize("name,dim", [("symmetric-uniform-angle", 2), ("symmetric-uniform-angle", 3),
+                                      ("symmetric-uniform-cap", 3), ("independent-angles", 2)])
+def test_sampled_moments_match_quadrature(name, dim):
+    # a0 = E[sum w], a2 = E[sum w cos^2]; tolerance 5 standard errors of the sample mean
+    law = get_law(name)
+    rng = np.random.default_rng(5)
+    n = 400_000
+    d = np.tile(np.eye(dim)[-1], (n, 1))
+    w, kids = law.children(rng, d, math.radians(60), dim)
+    c = kids[:, :, -1]
+    m = moments(law, "60deg", dim, digits=15)
+    for sample, exact in ((w.sum(1), float(m.a0)), ((w * c * c).sum(1), float(m.a2))):
+        se = sample.std(ddof=1) / math.sqrt(n)
+        assert abs(sample.mean() - exact) < 5 * se, (sample.mean(), exact, se)
+
+
+def test_cap_is_uniform_on_cap_in_3d():
+    # P(cos theta > c) is linear in c on [cos theta_M, 1] for a uniform cap
+    law = get_law("symmetric-uniform-cap")
+    th, _ = law.sample_angles(np.random.default_rng(2), 200_000, math.radians(50), 3)
+    c = np.cos(th)
+    cm = math.cos(math.radians(50))
+    for q in (0.25, 0.5, 0.75):
+        level = cm + q * (1 - cm)
+        frac = np.mean(c > level)
+        assert abs(frac - (1 - q)) < 5 * math.sqrt(q * (1 - q) / c.size)
+
+
+def test_user_law_sampling_follows_density():
+    law = symmetric_law("linear", "theta")  # density proportional to theta
+    th, _ = law.sample_angles(np.random.default_rng(3), 100_000, 1.0, 2)
+    # E[theta] = 2/3 theta_M for density ~ theta
+    assert abs(th.mean() - 2 / 3) < 5 * th.std() / math.sqrt(th.size)
+
+
+def test_validation():
+    law = get_law("symmetric-uniform-angle")
+    with pytest.raises(ValueError, match="theta_max"):
+        law.check("100deg", 2)
+    with pytest.raises(ValueError, match="dim"):
+        law.check("10deg", 1)
+    with pytest.raises(ValueError, match="law must be one of"):
+        get_law("uniform")
+    with pytest.raises(ValueError, match="density"):
+        symmetric_law("bad", "theta * x")
+
+
+def test_divergence_per_law():
+    assert get_law("symmetric-uniform-angle").diverges_at_half_pi(2)
+    assert get_law("symmetric-uniform-cap").diverges_at_half_pi(3)
+    assert not get_law("independent-angles").diverges_at_half_pi(2)
+    assert not symmetric_law("cos", "cos(theta)").diverges_at_half_pi(2)
+    assert symmetric_law("slow", "1/log(1/(pi/2 - theta))").diverges_at_half_pi(2)
