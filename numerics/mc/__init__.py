@@ -1,0 +1,1 @@
+"""Monte Carlo of force-chain splitting: scenes, engines, tallies, runs."""

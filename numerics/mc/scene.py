@@ -1,0 +1,248 @@
+"""The Scene: what to simulate and what to tally, validated once, completely, when built.
+
+A scene is a TOML file with sections ``geometry``, ``source``, ``medium``,
+``splitting``, ``effects``, ``tallies`` (and the same thing as a Python object).  Unknown
+keys and impossible values are errors naming the key, the value and the allowed range,
+before anything runs.  Engines receive a valid scene and simulate only the effects it
+asks for.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from dataclasses import asdict, dataclass, field, fields
+from importlib import resources
+from pathlib import Path
+
+from ..angles import parse_angle
+from ..laws import get_law
+
+#: Random sequential addition of discs saturates at coverage 0.547 (2-D); a denser
+#: frozen medium cannot be placed that way.
+RSA_COVERAGE_2D = 0.547
+SHIPPED = ("fig3", "fig4", "fig5", "annealed", "annealed3d")
+
+
+class SceneError(ValueError):
+    """A scene value is unknown or impossible."""
+
+
+@dataclass
+class Geometry:
+    dim: int = 2
+    width: float = 500.0          # full width 2w
+    height: float = 400.0         # h
+    sides: str = "absorbing"      # 'absorbing' (the paper: all four walls absorb) or 'periodic'
+
+
+@dataclass
+class Source:
+    kind: str = "two-chains"      # 'two-chains' at +-theta0, 'vertical', 'uniform'
+    theta0: str = "30deg"
+    force: float = 1.0
+
+
+@dataclass
+class Medium:
+    kind: str = "frozen"          # 'frozen' defects or 'annealed' free paths
+    defect_density: float = 0.028
+    defect_radius: float = 1.0
+    mean_free_path: float | None = None   # annealed; default 1/(2 a rho) (2-D), 1/(pi a^2 rho) (3-D)
+
+
+@dataclass
+class Splitting:
+    law: str = "independent-angles"
+    theta_max: str = "30deg"
+
+
+@dataclass
+class Effects:
+    merging: bool = True          # the paper's Y process (frozen medium only)
+    small_forces: str = "cutoff"  # 'cutoff', 'roulette' or 'none'
+    cutoff: float = 1e-4          # f_c (cutoff), or the roulette threshold
+    roulette_survival: float = 0.25   # survival probability at the threshold (roulette)
+    branching: str = "full"       # annealed: 'full' (keep every child) or 'sample'
+    max_events: int = 2_000_000   # work cap per sample (collisions or defect updates)
+    retries: int = 2              # frozen: reorders tried when a sample does not settle
+
+
+@dataclass
+class Tallies:
+    bottom: bool = True
+    bottom_bins: int = 100
+    walls: bool = True
+    ledger: bool = True
+    fields: bool = False
+    field_cells: list = field(default_factory=lambda: [20, 20])   # [nx, nz]
+    network: bool = False         # keep the network of the first sample (segments, forces)
+    order_check: bool = False     # frozen: rerun each sample in another order and compare
+
+
+SECTIONS = {"geometry": Geometry, "source": Source, "medium": Medium, "splitting": Splitting,
+            "effects": Effects, "tallies": Tallies}
+
+
+@dataclass
+class Scene:
+    name: str = "scene"
+    geometry: Geometry = field(default_factory=Geometry)
+    source: Source = field(default_factory=Source)
+    medium: Medium = field(default_factory=Medium)
+    splitting: Splitting = field(default_factory=Splitting)
+    effects: Effects = field(default_factory=Effects)
+    tallies: Tallies = field(default_factory=Tallies)
+
+    def __post_init__(self):
+        validate(self)
+
+    # derived quantities -------------------------------------------------------
+    @property
+    def law(self):
+        return get_law(self.splitting.law)
+
+    @property
+    def theta_max(self) -> float:
+        return float(parse_angle(self.splitting.theta_max))
+
+    @property
+    def theta0(self) -> float:
+        return float(parse_angle(self.source.theta0, "source.theta0"))
+
+    @property
+    def mean_free_path(self) -> float:
+        m = self.medium
+        if m.mean_free_path is not None:
+            return float(m.mean_free_path)
+        if self.geometry.dim == 2:
+            return 1.0 / (2 * m.defect_radius * m.defect_density)
+        return 1.0 / (math.pi * m.defect_radius ** 2 * m.defect_density)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _fail(key: str, value, allowed: str):
+    raise SceneError(f"{key} = {value!r} is not allowed: {allowed}")
+
+
+def _positive(key, v, allow_zero=False):
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        _fail(key, v, "a finite number " + (">= 0" if allow_zero else "> 0"))
+
+
+def validate(s: Scene) -> None:
+    """Check every value of the scene; raises SceneError at the first problem."""
+    g, src, m, sp_, e, t = s.geometry, s.source, s.medium, s.splitting, s.effects, s.tallies
+    if g.dim not in (2, 3) or isinstance(g.dim, bool):
+        _fail("geometry.dim", g.dim, "2 or 3")
+    _positive("geometry.width", g.width)
+    _positive("geometry.height", g.height)
+    if g.sides not in ("absorbing", "periodic"):
+        _fail("geometry.sides", g.sides, "'absorbing' or 'periodic'")
+    if src.kind not in ("two-chains", "vertical", "uniform"):
+        _fail("source.kind", src.kind, "'two-chains', 'vertical' or 'uniform'")
+    try:
+        parse_angle(src.theta0, "source.theta0", 0, math.pi / 2 - 1e-9)
+    except ValueError as err:
+        raise SceneError(str(err)) from None
+    _positive("source.force", src.force)
+    if m.kind not in ("frozen", "annealed"):
+        _fail("medium.kind", m.kind, "'frozen' or 'annealed'")
+    _positive("medium.defect_density", m.defect_density)
+    _positive("medium.defect_radius", m.defect_radius)
+    if m.mean_free_path is not None:
+        _positive("medium.mean_free_path", m.mean_free_path)
+        if m.kind == "frozen":
+            _fail("medium.mean_free_path", m.mean_free_path,
+                  "only for an annealed medium (a frozen medium's follows from its defects)")
+    if m.kind == "frozen":
+        if g.dim != 2:
+            _fail("geometry.dim", g.dim, "2 for a frozen medium (3-D frozen defects are not implemented)")
+        cov = m.defect_density * math.pi * m.defect_radius ** 2
+        if cov > RSA_COVERAGE_2D:
+            _fail("medium.defect_density", m.defect_density,
+                  f"coverage rho pi a^2 = {cov:.3f} exceeds {RSA_COVERAGE_2D}, the random "
+                  f"sequential packing limit of discs (rho <= {RSA_COVERAGE_2D / (math.pi * m.defect_radius ** 2):.4g})")
+    try:
+        law = get_law(sp_.law)
+        law.check(sp_.theta_max, g.dim)
+    except ValueError as err:
+        raise SceneError(f"splitting: {err}") from None
+    if e.merging and m.kind == "annealed":
+        _fail("effects.merging", True, "false for an annealed medium (merging needs frozen defect positions)")
+    if e.small_forces not in ("cutoff", "roulette", "none"):
+        _fail("effects.small_forces", e.small_forces, "'cutoff', 'roulette' or 'none'")
+    _positive("effects.cutoff", e.cutoff, allow_zero=e.small_forces == "none")
+    if not 0 < e.roulette_survival <= 1:
+        _fail("effects.roulette_survival", e.roulette_survival, "in (0, 1]")
+    if e.branching not in ("full", "sample"):
+        _fail("effects.branching", e.branching, "'full' or 'sample'")
+    if e.branching == "sample" and m.kind == "frozen":
+        _fail("effects.branching", "sample", "'full' for a frozen medium (its network keeps every child)")
+    if not isinstance(e.max_events, int) or e.max_events < 100:
+        _fail("effects.max_events", e.max_events, "an integer >= 100")
+    if not isinstance(e.retries, int) or e.retries < 0:
+        _fail("effects.retries", e.retries, "an integer >= 0")
+    if not isinstance(t.bottom_bins, int) or not 1 <= t.bottom_bins <= 100_000:
+        _fail("tallies.bottom_bins", t.bottom_bins, "an integer in [1, 100000]")
+    if (not isinstance(t.field_cells, (list, tuple)) or len(t.field_cells) != 2
+            or not all(isinstance(c, int) and 1 <= c <= 2000 for c in t.field_cells)):
+        _fail("tallies.field_cells", t.field_cells, "[nx, nz], integers in [1, 2000]")
+    if t.order_check and m.kind != "frozen":
+        _fail("tallies.order_check", True, "only for a frozen medium")
+    if t.fields and m.kind == "frozen":
+        _fail("tallies.fields", True, "only for an annealed medium in this version")
+
+
+def from_dict(data: dict, name: str = "scene") -> Scene:
+    """Build a Scene from nested dicts (as read from TOML); unknown keys are errors."""
+    data = copy.deepcopy(data)
+    name = data.pop("name", name)
+    parts = {}
+    for sec, val in data.items():
+        if sec not in SECTIONS:
+            raise SceneError(f"unknown scene section [{sec}]; allowed: {', '.join(SECTIONS)}")
+        if not isinstance(val, dict):
+            raise SceneError(f"[{sec}] must be a table, got {val!r}")
+        known = {f.name for f in fields(SECTIONS[sec])}
+        for k in val:
+            if k not in known:
+                raise SceneError(f"unknown key {sec}.{k}; allowed: {', '.join(sorted(known))}")
+        parts[sec] = SECTIONS[sec](**val)
+    return Scene(name=name, **parts)
+
+
+def load(scene: str | Path, overrides: list[str] | None = None) -> Scene:
+    """A scene from a TOML path or a shipped name, with ``SECTION.KEY=VALUE`` overrides."""
+    p = Path(scene)
+    if p.suffix != ".toml" and not p.exists():
+        if scene not in SHIPPED:
+            raise SceneError(f"scene {scene!r} is neither a file nor a shipped scene ({', '.join(SHIPPED)})")
+        text = resources.files("numerics.mc").joinpath(f"scenes/{scene}.toml").read_text()
+        name = str(scene)
+    else:
+        if not p.exists():
+            raise SceneError(f"scene file {p} does not exist")
+        text, name = p.read_text(), p.stem
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise SceneError(f"scene {name}: {err}") from None
+    for ov in overrides or []:
+        apply_override(data, ov)
+    return from_dict(data, name)
+
+
+def apply_override(data: dict, text: str) -> None:
+    """``SECTION.KEY=VALUE``; VALUE is read as a TOML value (strings may be bare)."""
+    if "=" not in text or "." not in text.split("=", 1)[0]:
+        raise SceneError(f"--set takes SECTION.KEY=VALUE, got {text!r}")
+    lhs, rhs = text.split("=", 1)
+    sec, key = lhs.strip().split(".", 1)
+    try:
+        val = tomllib.loads(f"v = {rhs.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        val = rhs.strip()  # a bare word such as 30deg or frozen
+    data.setdefault(sec, {})[key] = val
