@@ -117,6 +117,42 @@ def cmd_plot_nu(args) -> int:
     return 0
 
 
+# simulate -------------------------------------------------------------------
+def cmd_simulate(args) -> int:
+    from numerics.mc.run import run
+    from numerics.mc.scene import SceneError, load
+
+    try:
+        scene = load(args.scene, args.set)
+        if args.samples < 1:
+            raise ValueError(f"--samples must be >= 1, got {args.samples}")
+        if args.workers < 1:
+            raise ValueError(f"--workers must be >= 1, got {args.workers}")
+        if args.seed is not None and args.seed < 0:
+            raise ValueError(f"--seed must be >= 0, got {args.seed}")
+    except (SceneError, ValueError) as e:
+        raise UsageError(str(e)) from None
+    out = Path(args.out) if args.out else Path("results") / "simulate" / scene.name
+    try:
+        res = run(scene, args.samples, seed=args.seed, workers=args.workers, out=out,
+                  resume=args.resume, progress=not args.json)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    summary = json.loads((out / "run.json").read_text())
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return 0
+    st = summary.get("bottom_integral_stats", {})
+    print(f"scene {scene.name}: {res.samples} samples, seed {res.seed}, {res.wall_seconds:.1f} s wall")
+    if "bottom_integral" in summary:
+        print(f"  bottom integral = {summary['bottom_integral']:.5f} +- {summary['bottom_integral_error']:.5f}"
+              f"  ({'trustworthy' if st.get('trustworthy') else 'NOT trustworthy: ' + '; '.join(st.get('problems', []))})")
+    print(f"  largest ledger mismatch {summary['ledger_residual']:.2e}; capped samples {summary['capped_samples']}"
+          + (f"; unsettled {summary['unsettled']}" if "unsettled" in summary else ""))
+    print(f"  written to {out}/run.json and results.npz")
+    return 0
+
+
 # bench ----------------------------------------------------------------------
 def cmd_bench(args) -> int:
     out = _out_dir(args.out)
@@ -197,6 +233,18 @@ def build_parser() -> argparse.ArgumentParser:
     pn.add_argument("--law", action="append", help="law (repeatable; default symmetric-uniform-angle)")
     pn.add_argument("--out", default="results/fig6_poisson.png", help="PNG path (a PDF is written beside it)")
     pn.set_defaults(func=cmd_plot_nu)
+
+    sm = sub.add_parser("simulate", help="Monte Carlo of a scene (a TOML file or a shipped name)")
+    sm.add_argument("scene", help="path to a scene .toml, or fig3, fig4, fig5, annealed, annealed3d")
+    sm.add_argument("--samples", type=int, default=100)
+    sm.add_argument("--seed", type=int, default=None, help="recorded in the output; drawn if absent")
+    sm.add_argument("--workers", type=int, default=1)
+    sm.add_argument("--out", default=None, help="folder (default results/simulate/SCENE)")
+    sm.add_argument("--resume", action="store_true", help="finish an interrupted run in --out")
+    sm.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="override a scene value (repeatable)")
+    sm.add_argument("--json", action="store_true", help="print the run's JSON record")
+    sm.set_defaults(func=cmd_simulate)
 
     b = sub.add_parser("bench", help="benchmarks: accuracy against time ('accuracy')")
     b.add_argument("what", choices=["accuracy"], help="which benchmark")

@@ -1,0 +1,183 @@
+"""The Monte Carlo: scenes, ledger, unbiasedness, error bars, convergence checks, seeds."""
+import json
+import math
+import shutil
+
+import numpy as np
+import pytest
+
+from chainsplit.cli import main
+from numerics.mc.run import run
+from numerics.mc.scene import SceneError, from_dict, load
+from numerics.mc.tallies import statistics
+
+
+def annealed(**sections):
+    base = {"geometry": {"dim": 2, "width": 100.0, "height": 40.0},
+            "medium": {"kind": "annealed", "defect_density": 0.028},
+            "splitting": {"law": "independent-angles", "theta_max": "30deg"},
+            "effects": {"merging": False, "small_forces": "none", "cutoff": 0.0}}
+    for k, v in sections.items():
+        base.setdefault(k, {}).update(v)
+    return from_dict(base, "test")
+
+
+def frozen(h=60.0, **effects):
+    return from_dict({"geometry": {"width": 120.0, "height": h},
+                      "effects": {"merging": True, "small_forces": "cutoff", "cutoff": 1e-4} | effects},
+                     "frozen-test")
+
+
+# scenes ----------------------------------------------------------------------------
+@pytest.mark.parametrize("data,word", [
+    ({"geometry": {"hieght": 3}}, "geometry.hieght"),
+    ({"colour": {}}, "colour"),
+    ({"medium": {"kind": "annealed"}, "effects": {"merging": True}}, "effects.merging"),
+    ({"medium": {"defect_density": 0.3}}, "medium.defect_density"),
+    ({"splitting": {"theta_max": "100deg"}}, "theta_max"),
+    ({"geometry": {"width": -5}}, "geometry.width"),
+    ({"splitting": {"law": "nope"}}, "law"),
+    ({"effects": {"branching": "sample"}}, "effects.branching"),
+])
+def test_scene_errors(data, word):
+    with pytest.raises(SceneError, match=word.replace(".", r"\.")):
+        from_dict(data)
+
+
+def test_shipped_scenes_and_overrides():
+    for name in ("fig3", "fig4", "fig5", "annealed", "annealed3d"):
+        load(name)
+    s = load("fig4", ["geometry.height=100", "splitting.theta_max=20deg"])
+    assert s.geometry.height == 100 and s.splitting.theta_max == "20deg"
+    assert s.mean_free_path == pytest.approx(1 / (2 * 0.028))
+    with pytest.raises(SceneError, match="SECTION.KEY=VALUE"):
+        load("fig4", ["height=3"])
+
+
+# ledger ----------------------------------------------------------------------------
+def test_ledger_closes_frozen_with_merging():
+    r = run(frozen(), 6, seed=4)
+    assert np.max(r.data["ledger_residual"]) < 1e-12
+    assert np.sum(r.data["unsettled"]) == 0 or "unsettled" in r.summary()
+
+
+def test_ledger_closes_annealed_full_branching_with_cutoff():
+    r = run(annealed(effects={"small_forces": "cutoff", "cutoff": 1e-3}), 64, seed=5)
+    assert np.max(r.data["ledger_residual"]) < 1e-12
+    assert np.any(np.linalg.norm(r.data["dropped"], axis=1) > 0)  # the cutoff did drop force
+
+
+def test_ledger_closes_in_expectation_with_branch_sampling():
+    r = run(annealed(effects={"branching": "sample"}), 4000, seed=6)
+    res = r.data["ledger_residual_vec"]
+    se = res.std(axis=0, ddof=1) / math.sqrt(res.shape[0])
+    assert np.all(np.abs(res.mean(axis=0)) < 4 * se)   # 4 standard errors
+    assert np.max(r.data["ledger_residual"]) > 1e-3     # but not per sample
+
+
+def _compare(r1, r2, key="bottom_integral"):
+    a, b = r1.data[key], r2.data[key]
+    d = a.mean() - b.mean()
+    se = math.hypot(a.std(ddof=1) / math.sqrt(a.size), b.std(ddof=1) / math.sqrt(b.size))
+    return d, se
+
+
+def test_branch_sampling_agrees_with_branching():
+    d, se = _compare(run(annealed(), 400, seed=7), run(annealed(effects={"branching": "sample"}), 6000, seed=8))
+    assert abs(d) < 4 * se, (d, se)
+
+
+def test_roulette_unbiased_cutoff_biased():
+    none = run(annealed(), 600, seed=9)
+    roul = run(annealed(effects={"small_forces": "roulette", "cutoff": 0.05, "roulette_survival": 0.3}), 3000, seed=10)
+    d, se = _compare(none, roul)
+    assert abs(d) < 4 * se, (d, se)
+    cut = run(annealed(effects={"small_forces": "cutoff", "cutoff": 0.05}), 600, seed=11)
+    d, se = _compare(none, cut)
+    assert d > 6 * se, (d, se)   # dropping forces below 0.05 loses a measurable share
+
+
+def test_error_bars_cover_truth_at_stated_rate():
+    # With periodic sides and no cutoff, the vertical force leaving through the top and
+    # bottom is 1 in expectation (force balance); branch sampling makes it random.
+    scene = annealed(geometry={"sides": "periodic", "height": 20.0}, effects={"branching": "sample"})
+    inside1 = inside2 = 0
+    runs = 120
+    for k in range(runs):
+        r = run(scene, 40, seed=100 + k)
+        z = r.data["walls"][:, 0, -1] + r.data["walls"][:, 1, -1]
+        st = statistics(z)
+        inside1 += abs(st["mean"] - 1) < st["se"]
+        inside2 += abs(st["mean"] - 1) < 2 * st["se"]
+    # binomial 99.9% bands around 68.3% and 95.4% for 120 runs
+    assert 0.683 - 3.3 * math.sqrt(0.683 * 0.317 / runs) < inside1 / runs < 0.683 + 3.3 * math.sqrt(0.683 * 0.317 / runs)
+    assert inside2 / runs > 0.954 - 3.3 * math.sqrt(0.954 * 0.046 / runs)
+
+
+def test_supercritical_scene_is_flagged():
+    # a deep periodic slab: chains wander for ~(h/lambda)^2 collisions, each multiplying
+    # the sampled weight by sum(w) > 1 on average: the weights' distribution is heavy tailed
+    scene = annealed(geometry={"sides": "periodic", "height": 400.0},
+                     splitting={"theta_max": "60deg"}, effects={"branching": "sample", "max_events": 20000})
+    r = run(scene, 400, seed=12)
+    st = r.summary()["bottom_integral_stats"]
+    assert not st["trustworthy"], st
+    assert any("tail" in p or "variance" in p or "R " in p or "relative" in p for p in st["problems"])
+
+
+def test_statistics_on_a_benign_case():
+    x = np.random.default_rng(0).normal(5, 1, 20000)
+    st = statistics(x, seconds=1.0)
+    assert st["trustworthy"] and abs(st["mean"] - 5) < 4 * st["se"]
+
+
+# seeds, workers, resume -------------------------------------------------------------
+def test_same_seed_same_numbers_any_workers(tmp_path):
+    s = annealed(effects={"branching": "sample"})
+    a = run(s, 300, seed=21, chunk=50)
+    b = run(s, 300, seed=21, chunk=50, workers=2)
+    for k in a.data:
+        np.testing.assert_array_equal(a.data[k], b.data[k])
+
+
+def test_resume_identical(tmp_path):
+    s = frozen(h=40.0)
+    full = run(s, 12, seed=3, out=tmp_path / "a")
+    part = tmp_path / "b"
+    run(s, 12, seed=3, out=part)
+    (part / "chunks" / "chunk_000001.npz").unlink()   # as if killed during chunk 1
+    again = run(s, 12, seed=3, out=part, resume=True)
+    for k in full.data:
+        np.testing.assert_array_equal(full.data[k], again.data[k])
+    with pytest.raises(ValueError, match="resume"):
+        run(s, 12, seed=4, out=part, resume=True)
+
+
+def test_frozen_network_types_and_order_report():
+    s = frozen(h=80.0)
+    s.tallies.network = True
+    s.tallies.order_check = True
+    r = run(s, 4, seed=2)
+    types = r.data["network_types"]
+    assert np.sum(types == 1) > 10 and np.sum(types == 2) >= 1   # splits and merges occur
+    sm = r.summary()
+    assert "order_differs" in sm and "unsettled" in sm
+
+
+def test_cli_simulate_json(tmp_path, capsys):
+    assert main(["simulate", "annealed", "--samples", "20", "--seed", "1", "--out", str(tmp_path), "--json",
+                 "--set", "geometry.height=30"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    for key in ("samples", "seed", "bottom_integral", "bottom_integral_error", "ledger_residual", "wall_seconds"):
+        assert key in rec
+    assert rec["seed"] == 1 and rec["scene"]["geometry"]["height"] == 30
+    assert main(["simulate", "annealed", "--set", "medium.kind=plasma"]) == 2
+
+
+def test_dask_executor():
+    distributed = pytest.importorskip("distributed")
+    s = annealed()
+    with distributed.Client(processes=False, n_workers=1, threads_per_worker=2) as client:
+        a = run(s, 200, seed=5, chunk=50, executor=client.get_executor())
+    b = run(s, 200, seed=5, chunk=50)
+    np.testing.assert_array_equal(a.data["bottom_integral"], b.data["bottom_integral"])
