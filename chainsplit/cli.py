@@ -153,6 +153,21 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+# check ----------------------------------------------------------------------
+def cmd_check(args) -> int:
+    from paper_checks.report import run_all
+
+    out = _out_dir(args.out)
+    say = (lambda m: print(m, file=sys.stderr)) if args.json else print
+    checks = run_all(quick=not args.full, out=out, progress=say)
+    if args.json:
+        print(json.dumps({"checks": [c.to_dict() for c in checks]}, indent=2, default=str))
+    else:
+        print(f"{sum(c.status == 'PASS' for c in checks)} PASS, {sum(c.status == 'FAIL' for c in checks)} FAIL;"
+              f" report in {out / 'report.md'}")
+    return 0
+
+
 # bench ----------------------------------------------------------------------
 def cmd_bench(args) -> int:
     out = _out_dir(args.out)
@@ -169,7 +184,12 @@ def cmd_bench(args) -> int:
         print((out / "bench_accuracy.md").read_text())
         print("wrote " + ", ".join(str(f) for f in files))
         return 0
-    raise UsageError(f"bench must be 'accuracy' or 'mc', got {args.what!r}")
+    from numerics.mc.bench import mc_bench, write_report
+
+    res = mc_bench(quick=args.quick)
+    write_report(res, out / "bench_mc.md")
+    print((out / "bench_mc.md").read_text())
+    return 0
 
 
 # reproduce ------------------------------------------------------------------
@@ -196,8 +216,17 @@ def _step_plot_nu(out: Path) -> str:
     return ", ".join(f.name for f in files)
 
 
+def _step_check(out: Path) -> str:
+    from paper_checks.report import run_all
+
+    checks = run_all(quick=True, out=out)
+    return (f"{sum(c.status == 'PASS' for c in checks)} PASS, {sum(c.status == 'FAIL' for c in checks)} FAIL "
+            "(report.md)")
+
+
 REPRODUCE_STEPS.append(("derive", _step_derive))
 REPRODUCE_STEPS.append(("plot-nu", _step_plot_nu))
+REPRODUCE_STEPS.append(("check --quick", _step_check))
 
 
 def cmd_reproduce(args) -> int:
@@ -246,8 +275,16 @@ def build_parser() -> argparse.ArgumentParser:
     sm.add_argument("--json", action="store_true", help="print the run's JSON record")
     sm.set_defaults(func=cmd_simulate)
 
-    b = sub.add_parser("bench", help="benchmarks: accuracy against time ('accuracy')")
-    b.add_argument("what", choices=["accuracy"], help="which benchmark")
+    ck = sub.add_parser("check", help="every figure and claim of the paper, and theory vs simulation")
+    g = ck.add_mutually_exclusive_group()
+    g.add_argument("--quick", action="store_true", help="reduced sample counts (default)")
+    g.add_argument("--full", action="store_true", help="the paper's sample counts")
+    ck.add_argument("--out", default=None, help="output folder (default results/)")
+    ck.add_argument("--json", action="store_true", help="print one JSON object with a list under 'checks'")
+    ck.set_defaults(func=cmd_check)
+
+    b = sub.add_parser("bench", help="benchmarks: accuracy against time ('accuracy'), Monte Carlo throughput ('mc')")
+    b.add_argument("what", choices=["accuracy", "mc"], help="which benchmark")
     b.add_argument("--out", default=None, help="output folder (default results/)")
     b.add_argument("--quick", action="store_true", help="fewer repeats")
     b.set_defaults(func=cmd_bench)

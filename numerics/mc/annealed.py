@@ -33,7 +33,7 @@ def simulate_chunk(scene: Scene, rng: np.random.Generator, n_samples: int) -> di
     tally.applied(sid, f[:, None] * dirs)
     events = np.zeros(n_samples, np.int64)
     while sid.size:
-        ell = -lam * np.log1p(-rng.random(sid.size))
+        ell = lam * rng.standard_exponential(sid.size)
         t_wall, wall = box.distance_to_wall(pos, dirs)
         hit = ell >= t_wall
         if tally.fields_on:
@@ -46,7 +46,7 @@ def simulate_chunk(scene: Scene, rng: np.random.Generator, n_samples: int) -> di
         if not sid.size:
             break
         pos = box.wrap(pos + ell[:, None] * dirs)
-        np.add.at(events, sid, 1)
+        events += np.bincount(sid, minlength=n_samples)
         over = events[sid] > eff.max_events
         if np.any(over):
             tally.capped(sid[over], f[over, None] * dirs[over])

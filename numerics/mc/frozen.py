@@ -206,6 +206,7 @@ class Network:
         self.ch = []
         self.alive = []
         self.rank = np.zeros(self.m + 1, np.int64)
+        self.parent = {}  # child chain id -> the incoming chain it split from
 
     def _pos(self, node):
         return (0.0, 0.0) if node == self.src else (self.px[node], self.pz[node])
@@ -287,32 +288,58 @@ class Network:
             self._update(d, queue, dirty)
         return True, events
 
+    def _delete(self, c, queue, dirty):
+        """Delete chain c: its target loses an incoming chain and is recomputed."""
+        self.alive[c] = False
+        tgt = self.ch[c][1]
+        if tgt >= 0:
+            self.incoming[tgt].remove(c)
+            if not dirty[tgt]:
+                dirty[tgt] = True
+                queue.append(tgt)
+
+    def _split(self, d, c, queue, dirty):
+        """The two children of incoming chain c at defect d (frozen angles of d)."""
+        _, _, f, nx_, nz_, *_ = self.ch[c]
+        s = self.side[d]
+        px_, pz_ = -nz_ * s, nx_ * s  # perpendicular, mirrored per defect
+        c1, s1 = math.cos(self.th1[d]), math.sin(self.th1[d])
+        c2, s2 = math.cos(self.th2[d]), math.sin(self.th2[d])
+        for w, ux, uz in ((self.w[d, 0], c1 * nx_ + s1 * px_, c1 * nz_ + s1 * pz_),
+                          (self.w[d, 1], c2 * nx_ - s2 * px_, c2 * nz_ - s2 * pz_)):
+            self.parent[len(self.ch)] = c
+            self._emit(d, f * w, ux, uz, queue, dirty)
+
     def _update(self, d, queue, dirty):
-        # delete current outputs (their targets change in turn)
-        for c in self.outputs[d]:
-            if not self.alive[c]:
-                continue
-            self.alive[c] = False
-            tgt = self.ch[c][1]
-            if tgt >= 0:
-                self.incoming[tgt].remove(c)
-                if not dirty[tgt]:
-                    dirty[tgt] = True
-                    queue.append(tgt)
-        self.outputs[d] = []
         inc = self.incoming[d]
+        if not self.merging:
+            # without merging every incoming chain splits on its own: only the children
+            # of chains that left are deleted, only chains without children are split
+            live = set(inc)
+            keep = []
+            for c in self.outputs[d]:
+                if self.alive[c] and self.parent[c] not in live:
+                    self._delete(c, queue, dirty)
+                elif self.alive[c]:
+                    keep.append(c)
+            self.outputs[d] = keep
+            done = {self.parent[c] for c in keep}
+            if inc:
+                self.rank[d] = 1 + max(self.rank[self.ch[c][0]] for c in inc)
+            for c in list(inc):
+                if c not in done:
+                    self._split(d, c, queue, dirty)
+            return
+        # merging: the node's output depends on all its inputs, so it is recomputed whole
+        for c in self.outputs[d]:
+            if self.alive[c]:
+                self._delete(c, queue, dirty)
+        self.outputs[d] = []
         if not inc:
             return
         self.rank[d] = 1 + max(self.rank[self.ch[c][0]] for c in inc)
-        if len(inc) == 1 or not self.merging:
-            for c in inc:
-                _, _, f, nx_, nz_, *_ = self.ch[c]
-                s = self.side[d]
-                px_, pz_ = -nz_ * s, nx_ * s  # perpendicular, mirrored per defect
-                c1, s1 = math.cos(self.th1[d]), math.sin(self.th1[d])
-                c2, s2 = math.cos(self.th2[d]), math.sin(self.th2[d])
-                self._emit(d, f * self.w[d, 0], c1 * nx_ + s1 * px_, c1 * nz_ + s1 * pz_, queue, dirty)
-                self._emit(d, f * self.w[d, 1], c2 * nx_ - s2 * px_, c2 * nz_ - s2 * pz_, queue, dirty)
+        if len(inc) == 1:
+            self._split(d, inc[0], queue, dirty)
             return
         rx = sum(self.ch[c][2] * self.ch[c][3] for c in inc)
         rz = sum(self.ch[c][2] * self.ch[c][4] for c in inc)

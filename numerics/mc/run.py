@@ -25,8 +25,9 @@ from . import annealed
 from .scene import Scene, from_dict
 from .tallies import bottom_profile, combine, statistics
 
-#: samples per chunk (the unit of randomness), by medium
-DEFAULT_CHUNK = {"annealed": 128, "frozen": 4}
+#: samples per chunk (the unit of randomness), by medium; the annealed engine advances a
+#: whole chunk per numpy step, so large chunks are what make it fast
+DEFAULT_CHUNK = {"annealed": 4096, "frozen": 4}
 
 
 def engine(scene: Scene):

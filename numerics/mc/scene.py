@@ -72,6 +72,7 @@ class Effects:
 class Tallies:
     bottom: bool = True
     bottom_bins: int = 100
+    bottom_samples: bool = False  # keep every sample's bottom profile (for resampling errors)
     walls: bool = True
     ledger: bool = True
     fields: bool = False

@@ -102,14 +102,14 @@ class ChunkTally:
             out["bottom_integral"] = self.bottom.sum(axis=1)
             out["bottom_sum"] = self.bottom.sum(axis=0)
             out["bottom_sumsq"] = (self.bottom ** 2).sum(axis=0)
+            if self.scene.tallies.bottom_samples:
+                out["bottom_samples"] = self.bottom
         if self.fields_on:
             out["fields_sum"] = self.fields.sum(axis=0)
             out["fields_sumsq"] = (self.fields ** 2).sum(axis=0)
         return out
 
 
-PER_SAMPLE = ("applied", "walls", "dropped", "roulette", "capped_force", "capped", "events",
-              "ledger_residual", "ledger_residual_vec", "bottom_integral")
 SUMMED = ("bottom_sum", "bottom_sumsq", "fields_sum", "fields_sumsq", "n")
 
 

@@ -1,0 +1,40 @@
+"""The integral of the bottom stress: 'typically 1.07 for h = 400 and theta_M = 30 deg'."""
+from __future__ import annotations
+
+from .common import Check, verdict
+from .simulations import simulate
+
+
+def _row(res):
+    st = res.summary()["bottom_integral_stats"]
+    top = res.data["walls"][:, 0, -1].mean()
+    side = abs(res.data["walls"][:, 2, 0].mean()) + abs(res.data["walls"][:, 3, 0].mean())
+    dropped = res.data["dropped"][:, -1].mean()
+    return st["mean"], st["se"], float(top), float(side), float(dropped)
+
+
+def run(quick: bool, out) -> list[Check]:
+    n = 24 if quick else 1000
+    variants = [("paper's model: frozen, merging, 2w = 500", "fig4", ()),
+                ("frozen, no merging, 2w = 500", "fig4", ("effects.merging=false",)),
+                ("frozen, merging, 2w = 1000", "fig4", ("geometry.width=1000",)),
+                ("frozen, merging, cutoff 1e-3", "fig4", ("effects.cutoff=1e-3",)),
+                ("annealed, 2w = 500", "annealed", ("geometry.height=400", "geometry.width=500",
+                                                   "splitting.law=independent-angles"))]
+    if not quick:
+        variants.append(("frozen, merging, cutoff 1e-5", "fig4", ("effects.cutoff=1e-5",)))
+        variants.append(("frozen, merging, periodic sides", "fig4", ("geometry.sides=periodic",)))
+    rows = []
+    for label, scene, ov in variants:
+        k = n if scene == "fig4" else 20 * n
+        # without merging the tree is far costlier (13 s a sample at h = 400, 2w = 500)
+        r = simulate(scene, k if "no merging" not in label else (2 if quick else 100), ov)
+        rows.append((label, r.samples) + _row(r))
+    m, se = rows[0][2], rows[0][3]
+    detail = "; ".join(f"{lab} ({k} samples): {a:.3f}+-{e:.3f} [top n_z sum {t:.3f}, sides |f_x| {s:.3f}, "
+                       f"cut {d:.1e}]" for lab, k, a, e, t, s, d in rows)
+    return [Check("bottom integral h=400", "integral of the bottom stress ~1.07 (> 1: chains reach the top)",
+                  "1.07", m, se, verdict(abs(m - 1.07) < 3 * se + 0.02), "3 standard errors + 0.02",
+                  "with all four walls absorbing the side walls take a large share at 2w = 500 "
+                  "(an elastic-like response of width ~h loses ~35% beyond |x| = 250); " + detail,
+                  extra={"variants": rows})]

@@ -1,0 +1,57 @@
+"""What every check returns, and small helpers shared by the checks."""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class Check:
+    """One claim of the paper (or of the theory) against a measurement.
+
+    status is PASS or FAIL against ``tolerance``; ``why`` says where the tolerance comes
+    from.  A failing check stays FAIL with its numbers: checks are never tuned to pass.
+    """
+
+    name: str
+    claim: str
+    paper: str
+    measured: float | str
+    error: float | str
+    status: str
+    tolerance: str
+    why: str = ""
+    figures: list = field(default_factory=list)
+    extra: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["figures"] = [str(f) for f in self.figures]
+        for k in ("measured", "error"):
+            if isinstance(d[k], float) and not math.isfinite(d[k]):
+                d[k] = str(d[k])
+        return d
+
+
+def verdict(ok: bool) -> str:
+    return "PASS" if ok else "FAIL"
+
+
+def elastic(x: np.ndarray, h: float) -> np.ndarray:
+    """G_e(x, h) = 2/(pi h) / (1 + (x/h)^2)^2, the elastic half-plane response."""
+    return 2.0 / (math.pi * h) / (1.0 + (x / h) ** 2) ** 2
+
+
+def profile_width(x: np.ndarray, g: np.ndarray) -> float:
+    """RMS half-width sqrt(<x^2>) of a profile (normalized on its support)."""
+    w = np.clip(g, 0, None)
+    return float(math.sqrt(np.sum(w * x * x) / np.sum(w)))
+
+
+def plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as pyplot
+    return pyplot

@@ -1,0 +1,30 @@
+"""a0 and a2 of each split law by sampling its children against the quadrature."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from numerics.laws import LAWS
+from numerics.moments import moments
+
+from .common import Check, verdict
+
+
+def run(quick: bool, out) -> list[Check]:
+    n = 200_000 if quick else 4_000_000
+    rng = np.random.default_rng(2001)
+    checks = []
+    for name, law in LAWS.items():
+        for dim in (2, 3):
+            d = np.tile(np.eye(dim)[-1], (n, 1))
+            w, kids = law.children(rng, d, math.radians(30), dim)
+            c = kids[:, :, -1]
+            m = moments(law, "30deg", dim, 15)
+            for label, sample, exact in (("a0", w.sum(1), float(m.a0)), ("a2", (w * c * c).sum(1), float(m.a2))):
+                se = sample.std(ddof=1) / math.sqrt(n)
+                checks.append(Check(f"{label} {name} D={dim}", f"{label} by quadrature = by sampling children",
+                                    f"{exact:.12f}", float(sample.mean()), float(se),
+                                    verdict(abs(sample.mean() - exact) < 4 * se), "4 standard errors",
+                                    f"{n} sampled splits at theta_M = 30deg, seed 2001"))
+    return checks
