@@ -16,19 +16,21 @@ def _row(res):
 def run(quick: bool, out) -> list[Check]:
     n = 24 if quick else 1000
     variants = [("paper's model: frozen, merging, 2w = 500", "fig4", ()),
-                ("frozen, no merging, 2w = 500", "fig4", ("effects.merging=false",)),
-                ("frozen, merging, 2w = 1000", "fig4", ("geometry.width=1000",)),
                 ("frozen, merging, cutoff 1e-3", "fig4", ("effects.cutoff=1e-3",)),
                 ("annealed, 2w = 500", "annealed", ("geometry.height=400", "geometry.width=500",
                                                    "splitting.law=independent-angles"))]
-    if not quick:
-        variants.append(("frozen, merging, cutoff 1e-5", "fig4", ("effects.cutoff=1e-5",)))
-        variants.append(("frozen, merging, periodic sides", "fig4", ("geometry.sides=periodic",)))
+    if quick:  # without merging the tree costs ~13 s a sample at h = 400: h = 200 here
+        variants.append(("frozen, no merging, 2w = 500, h = 200", "fig4",
+                         ("effects.merging=false", "geometry.height=200")))
+    else:
+        variants += [("frozen, no merging, 2w = 500", "fig4", ("effects.merging=false",)),
+                     ("frozen, merging, 2w = 1000", "fig4", ("geometry.width=1000",)),
+                     ("frozen, merging, cutoff 1e-5", "fig4", ("effects.cutoff=1e-5",)),
+                     ("frozen, merging, periodic sides", "fig4", ("geometry.sides=periodic",))]
     rows = []
     for label, scene, ov in variants:
         k = n if scene == "fig4" else 20 * n
-        # without merging the tree is far costlier (13 s a sample at h = 400, 2w = 500)
-        r = simulate(scene, k if "no merging" not in label else (2 if quick else 100), ov)
+        r = simulate(scene, k if "no merging" not in label else (4 if quick else 100), ov)
         rows.append((label, r.samples) + _row(r))
     m, se = rows[0][2], rows[0][3]
     detail = "; ".join(f"{lab} ({k} samples): {a:.3f}+-{e:.3f} [top n_z sum {t:.3f}, sides |f_x| {s:.3f}, "

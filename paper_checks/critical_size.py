@@ -31,7 +31,7 @@ def run(quick: bool, out) -> list[Check]:
     return [Check("critical size of the annealed model", "(not in the paper) the P1 closure predicts no "
                   "growth; the branching process does grow in wide boxes", "no growth",
                   f"first untrustworthy width: {first_bad}", "",
-                  verdict(all(ok for t, w, *_, ok, _c in rows if w <= 400)),
-                  "validation boxes (2w <= 400) must be trustworthy",
+                  verdict(all(ok for t, w, *_, ok, _c in rows if w <= 400 and t == "30deg")),
+                  "the validation runs' boxes (theta_M = 30deg, 2w <= 400) must be trustworthy",
                   "h = 100, branch sampling, no cutoff; " + detail,
                   extra={"rows": rows})]

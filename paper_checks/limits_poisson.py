@@ -13,20 +13,26 @@ from .common import Check, verdict
 from .fig6_poisson import plot_nu
 
 
+def _diff(a, b) -> float:
+    with mp.workdps(40):
+        return float(abs(a - b))
+
+
 def run(quick: bool, out) -> list[Check]:
     figs = plot_nu(dims=[2, 3], laws=["symmetric-uniform-angle"], out=out / "fig6_poisson.png")
     checks = []
     for dim in (2, 3):
-        weak = mp.mpf(dim + 5) / ((dim + 3) * (dim - 1))
-        strong = mp.mpf(3) / (dim - 1)
+        with mp.workdps(40):
+            weak = mp.mpf(dim + 5) / ((dim + 3) * (dim - 1))
+            strong = mp.mpf(3) / (dim - 1)
         v0 = nu("symmetric-uniform-angle", "1e-12", dim, 30).nu
         v1 = nu("symmetric-uniform-angle", "pi/2", dim, 30).nu
         checks.append(Check(f"nu weak limit D={dim}", "nu -> (D+5)/((D+3)(D-1)) as theta_M -> 0",
-                            mp.nstr(weak, 10), float(v0), 1e-25, verdict(abs(v0 - weak) < 1e-20),
+                            mp.nstr(weak, 10), float(v0), 1e-25, verdict(_diff(v0, weak) < 1e-20),
                             "1e-20", "quadrature at 30 digits, theta_M = 1e-12 (nu - limit ~ theta_M^2)",
                             figures=figs if dim == 2 else []))
         checks.append(Check(f"nu strong limit D={dim}", "nu -> 3/(D-1) as theta_M -> pi/2 (a0 -> inf)",
-                            mp.nstr(strong, 10), float(v1), 0.0, verdict(abs(v1 - strong) < 1e-25), "1e-25",
+                            mp.nstr(strong, 10), float(v1), 0.0, verdict(_diff(v1, strong) < 1e-25), "1e-25",
                             "a0 diverges at pi/2 for the uniform-angle law (logarithmically: "
                             f"nu(pi/2 - 1e-15) = {float(nu('symmetric-uniform-angle', 'pi/2-1e-15', dim).nu):.4f})"))
         th = np.linspace(0, math.pi / 2, 2000)
