@@ -64,6 +64,21 @@ def _strong(dim: int) -> float:
     return float(limit_function("strong")(dim))
 
 
+_QUARTER_CACHE: dict = {}
+
+
+def _first_quarter(law: SymmetricLaw, dim: int, n: int) -> tuple[float, float, float]:
+    """Normalization, alpha and beta integrals on [0, pi/4]: the same for every
+    theta_M > pi/4, so computed once per (law, dim, nodes)."""
+    key = (law.name, str(law.density), dim, n)
+    if key not in _QUARTER_CACHE:
+        I = {k: v[1] for k, v in law.integrands(dim).items()}
+        rho_t = lambda x: np.broadcast_to(I["rho"](x), x.shape)  # noqa: E731
+        _QUARTER_CACHE[key] = tuple(float(_gl(g, [0.0], [QUARTER], n)[0]) for g in (
+            rho_t, lambda x: rho_t(x) * I["alpha"](x), lambda x: rho_t(x) * I["beta"](x)))
+    return _QUARTER_CACHE[key]
+
+
 def _symmetric(law: SymmetricLaw, th, dim, n):
     I = {k: v[1] for k, v in law.integrands(dim).items()}
     alpha, beta = np.empty_like(th), np.empty_like(th)
@@ -80,11 +95,8 @@ def _symmetric(law: SymmetricLaw, th, dim, n):
     if np.any(big):
         d = complement(th[big])
         one = np.ones(1)
-        rho_t = lambda x: np.broadcast_to(I["rho"](x), x.shape)  # noqa: E731
         rho_u = lambda x: np.broadcast_to(I["rho_u"](x), x.shape)  # noqa: E731
-        z1 = _gl(rho_t, [0.0], [QUARTER], n)[0]
-        a1 = _gl(lambda x: rho_t(x) * I["alpha"](x), [0.0], [QUARTER], n)[0]
-        b1 = _gl(lambda x: rho_t(x) * I["beta"](x), [0.0], [QUARTER], n)[0]
+        z1, a1, b1 = _first_quarter(law, dim, n)
         z2 = _gl(rho_u, d, QUARTER * np.ones_like(d), n)
         b2 = _gl(lambda x: rho_u(x) * I["beta_u"](x), d, QUARTER * np.ones_like(d), n)
         # alpha near pi/2 in s = log u; two panels, split at s = -3, keep the zero of
