@@ -24,19 +24,16 @@ def _out_dir(path: str | None, default: str = "results") -> Path:
 
 # derive ---------------------------------------------------------------------
 def cmd_derive(args) -> int:
-    from theory import derive, parse_dim
-    from theory.report import to_json, to_latex, to_markdown
+    from theory import parse_dim
+    from theory.report import to_json
 
     try:
         dim = parse_dim(args.dim)
     except ValueError as e:
         raise UsageError(str(e)) from None
     t0 = time.perf_counter()
-    d = derive(dim)
     out = _out_dir(args.out)
-    suffix = "" if dim.free_symbols else f"_D{dim}"
-    (out / f"derivation{suffix}.md").write_text(to_markdown(d))
-    (out / f"derivation{suffix}.tex").write_text(to_latex(d))
+    d, suffix = _write_derivation(out, dim)
     if args.json:
         print(to_json(d))
     else:
@@ -196,16 +193,22 @@ def cmd_bench(args) -> int:
 REPRODUCE_STEPS: list = []  # (name, callable(out_dir) -> str summary); extended below
 
 
-def _step_derive(out: Path) -> str:
+def _write_derivation(out: Path, dim):
+    """derivation[_D<dim>].md, .tex and .json in ``out``; returns (Derivation, suffix)."""
     from theory import derive
     from theory.report import to_json, to_latex, to_markdown
 
+    d = derive(dim)
+    suffix = "" if d.dim.free_symbols else f"_D{d.dim}"
+    (out / f"derivation{suffix}.md").write_text(to_markdown(d))
+    (out / f"derivation{suffix}.tex").write_text(to_latex(d))
+    (out / f"derivation{suffix}.json").write_text(to_json(d))
+    return d, suffix
+
+
+def _step_derive(out: Path) -> str:
     for dim in (None, 2, 3):
-        d = derive(dim)
-        suffix = "" if dim is None else f"_D{dim}"
-        (out / f"derivation{suffix}.md").write_text(to_markdown(d))
-        (out / f"derivation{suffix}.tex").write_text(to_latex(d))
-        (out / f"derivation{suffix}.json").write_text(to_json(d))
+        _write_derivation(out, dim)
     return "derivation.md/.tex/.json for D, 2, 3"
 
 

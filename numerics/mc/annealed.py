@@ -5,7 +5,7 @@ splits with the scene's law (``numerics.laws``, the object the quadrature integr
 Branching keeps every child; branch sampling keeps one child, chosen with probability
 proportional to its force, and gives it the total force of the children (unbiased for
 every force-weighted tally).  A chunk of samples is advanced together, generation by
-generation, in numpy.  The engine returns raw sums (``tallies.ChunkResult``); it never
+generation, in numpy.  The engine returns raw sums (``tallies.ChunkTally.result()``); it never
 prints.
 """
 from __future__ import annotations
