@@ -58,7 +58,8 @@ def test_shipped_scenes_and_overrides():
 def test_ledger_closes_frozen_with_merging():
     r = run(frozen(), 6, seed=4)
     assert np.max(r.data["ledger_residual"]) < 1e-12
-    assert np.sum(r.data["unsettled"]) == 0 or "unsettled" in r.summary()
+    # unsettled samples are never dropped silently: the run reports how many there were
+    assert r.summary()["unsettled"] == int(np.sum(r.data["unsettled"]))
 
 
 def test_ledger_closes_annealed_full_branching_with_cutoff():
