@@ -46,8 +46,8 @@ def mp_tensor_quad(f, panels_x, panels_y, ncomp: int, tol: mp.mpf, start: int = 
 
     With differences ``d1 = |I_m - I_(m-1)|`` and ``d2 = |I_(m-1) - I_(m-2)|`` of an
     exponentially converging rule, the error of ``I_m`` is about ``d1^2 / d2`` (the
-    estimate mpmath's own quadrature uses); it is capped below by nothing and above by
-    ``d1``, and only trusted once ``d1 < d2``.
+    estimate mpmath's own quadrature uses), trusted only once ``d1 < d2`` (else ``d1``
+    itself is the estimate).
     """
     sums = [mp_tensor_sum(f, panels_x, panels_y, start, ncomp)]
     for deg in range(start + 1, maxdegree + 1):

@@ -10,7 +10,7 @@ variable keep the quadrature accurate on the whole closed range theta_M in [0, p
   u = pi/2 - theta (cos theta = sin u exactly), and for 1/cos the further
   u = exp(s), which turns the near-endpoint 1/u into a smooth integrand whatever
   pi/2 - theta_M is (1e-15, 1e-100, ...);
-* theta_M > 1, planar laws: the corner theta_1 = theta_2 = pi/2 where
+* pi/2 - theta_M < 0.2, planar laws: the corner theta_1 = theta_2 = pi/2 where
   1/cos((theta_1+theta_2)/2) blows up: u_i = pi/2 - theta_i, a Duffy map of each
   triangle of the square onto the corner and x = exp(q) along the ray.
 
