@@ -23,13 +23,15 @@ def run(quick: bool, out) -> list[Check]:
         variants.append(("frozen, no merging, 2w = 500, h = 200", "fig4",
                          ("effects.merging=false", "geometry.height=200")))
     else:
-        variants += [("frozen, no merging, 2w = 500", "fig4", ("effects.merging=false",)),
+        variants += [("frozen, merging, 2w = 2400 (Figure 5's box)", "fig5", ("geometry.height=400",)),
+                     ("frozen, no merging, 2w = 500", "fig4", ("effects.merging=false",)),
                      ("frozen, merging, 2w = 1000", "fig4", ("geometry.width=1000",)),
                      ("frozen, merging, cutoff 1e-5", "fig4", ("effects.cutoff=1e-5",)),
                      ("frozen, merging, periodic sides", "fig4", ("geometry.sides=periodic",))]
     rows = []
     for label, scene, ov in variants:
-        k = n if scene == "fig4" else 20 * n
+        # the 2400-wide box costs ~80 s a sample at h = 400 (chains are not lost sideways)
+        k = n if scene == "fig4" else (16 if scene == "fig5" else 20 * n)
         r = simulate(scene, k if "no merging" not in label else (4 if quick else 100), ov)
         rows.append((label, r.samples) + _row(r))
     m, se = rows[0][2], rows[0][3]
