@@ -99,7 +99,7 @@ def constitutive_explicit(dim: int) -> dict[str, sp.Expr]:
     """
     x = sp.symbols(f"x0:{dim}", real=True)
     J = [sp.Function(f"J{d}")(*x) for d in range(dim)]
-    lam, a0, a2 = sp.Symbol("lam", positive=True), kernel.a0, kernel.a2
+    lam, a0 = sp.Symbol("lam", positive=True), kernel.a0
     G = gamma_array(dim)
     st = {k: v.subs(sp.Symbol("D", positive=True), dim) for k, v in kernel.scattering_tensor().items()}
     div = sum(sp.diff(J[d], x[d]) for d in range(dim))

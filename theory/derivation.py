@@ -107,7 +107,6 @@ def _derive(dim: sp.Expr) -> Derivation:
     if dim != D:
         return _concrete(dim)
     st = []
-    i, j, k, l_ = "a", "b", "c", "d"
     for kk in (1, 2, 3):
         st.append(Step(f"sphere_{2*kk}", f"Rank-{2*kk} sphere moment: isotropy and "
                        f"<(n.n)^{kk}> = 1 fix the coefficient of each pairing of deltas.",

@@ -145,7 +145,6 @@ def ray_cast(ox, oz, nx_, nz_, tmin, exclude, px, pz, a, start, items, cell, w, 
     else:
         bz, dz = 1e300, 1e300
     best, bt = -1, 1e300
-    t_cell = 0.0
     while True:
         c = iz * gnx + ix
         for q in range(start[c], start[c + 1]):
@@ -164,7 +163,6 @@ def ray_cast(ox, oz, nx_, nz_, tmin, exclude, px, pz, a, start, items, cell, w, 
             break
         if t_next >= tw:
             break
-        t_cell = t_next
         if bx < bz:
             ix += sx
             bx += dx

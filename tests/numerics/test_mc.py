@@ -1,7 +1,6 @@
 """The Monte Carlo: scenes, ledger, unbiasedness, error bars, convergence checks, seeds."""
 import json
 import math
-import shutil
 
 import numpy as np
 import pytest
