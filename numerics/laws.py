@@ -189,13 +189,14 @@ class SymmetricLaw(SplitLaw):
 
     def _inverse_cdf(self, dim: int, theta_max: float):
         rho = self.density_at(dim)
-        if rho == 1:
+        kind = _cdf_kind(rho)
+        if kind == "uniform":
             return lambda x: theta_max * x
-        if sp.simplify(rho - sp.sin(THETA)) == 0:
+        if kind == "sine":
             # cos theta uniform on [cos theta_M, 1]; 1 - cos written without cancellation
             h = 2 * np.sin(theta_max / 2) ** 2
             return lambda x: 2 * np.arcsin(np.sqrt(np.clip(x * h / 2, 0, 1)))
-        return _tabulated_inverse_cdf(sp.lambdify(THETA, rho, "numpy"), theta_max)
+        return _tabulated_inverse_cdf(rho, float(theta_max))
 
 
 @lru_cache(maxsize=None)
@@ -206,10 +207,25 @@ def _symmetric_diverges(rho: sp.Expr) -> bool:
     return bool(sp.limit(r * sp.log(1 / U), U, 0, "+") != 0)
 
 
-def _tabulated_inverse_cdf(rho, theta_max: float, n: int = 4097):
-    """Inverse CDF by monotone interpolation of a fine trapezoid table (general densities)."""
+@lru_cache(maxsize=None)
+def _cdf_kind(rho: sp.Expr) -> str:
+    """How to sample theta from this density (decided once: the engines call per step)."""
+    if rho == 1:
+        return "uniform"
+    if sp.simplify(rho - sp.sin(THETA)) == 0:
+        return "sine"
+    return "table"
+
+
+@lru_cache(maxsize=64)
+def _tabulated_inverse_cdf(rho: sp.Expr, theta_max: float, n: int = 4097):
+    """Inverse CDF by interpolation of a fine trapezoid table (general user densities).
+
+    Approximate (about 1e-7 in theta for smooth densities): the built-in laws are
+    sampled exactly.
+    """
     grid = np.linspace(0.0, theta_max, n)
-    vals = np.broadcast_to(np.asarray(rho(grid), dtype=float), grid.shape)
+    vals = np.broadcast_to(np.asarray(sp.lambdify(THETA, rho, "numpy")(grid), dtype=float), grid.shape)
     cdf = np.concatenate([[0.0], np.cumsum((vals[1:] + vals[:-1]) / 2 * np.diff(grid))])
     cdf /= cdf[-1]
     return lambda x: np.interp(x, cdf, grid)
