@@ -70,7 +70,7 @@ _QUARTER_CACHE: dict = {}
 def _first_quarter(law: SymmetricLaw, dim: int, n: int) -> tuple[float, float, float]:
     """Normalization, alpha and beta integrals on [0, pi/4]: the same for every
     theta_M > pi/4, so computed once per (law, dim, nodes)."""
-    key = (law.name, str(law.density), dim, n)
+    key = (law.name, law.density, dim, n)
     if key not in _QUARTER_CACHE:
         I = {k: v[1] for k, v in law.integrands(dim).items()}
         rho_t = lambda x: np.broadcast_to(I["rho"](x), x.shape)  # noqa: E731
@@ -88,8 +88,9 @@ def _symmetric(law: SymmetricLaw, th, dim, n):
         tm = th[small][:, None]
         rho = np.broadcast_to(I["rho_s"](t[None, :], tm), (tm.shape[0], n))
         z = rho @ w
-        alpha[small] = (rho * I["alpha_s"](t[None, :], tm)) @ w / z
-        beta[small] = (rho * I["beta_s"](t[None, :], tm)) @ w / z
+        ga, gb = I["alpha_beta_s"](t[None, :], tm)
+        alpha[small] = (rho * ga) @ w / z
+        beta[small] = (rho * gb) @ w / z
     big = ~small
     div = np.zeros(th.shape, bool)
     if np.any(big):
@@ -103,7 +104,9 @@ def _symmetric(law: SymmetricLaw, th, dim, n):
         # sin(u) at u = pi (s = log pi) away from the long panel
         with np.errstate(divide="ignore"):
             ld = np.log(d)
-        g = lambda s: rho_u(np.exp(s)) * I["alpha_u"](np.exp(s)) * np.exp(s)  # noqa: E731
+        def g(s):
+            x = np.exp(s)
+            return rho_u(x) * I["alpha_u"](x) * x
         mid = np.minimum(-3.0, np.log(QUARTER))
         pos = d > 0
         a2 = np.full(d.shape, np.inf)

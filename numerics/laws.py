@@ -259,6 +259,9 @@ def _symmetric_integrands(law: SymmetricLaw, dim: int) -> dict:
         "alpha_u": _lam((U,), kernel.near_half_pi(ga, THETA)),
         "beta_u": _lam((U,), kernel.near_half_pi(gb, THETA)),
     }
+    # (alpha, beta) of the scaled variable in one numpy function sharing sinc(theta_M t / 2)
+    sa, sb = kernel.scaled(ga, (THETA,), (T,)), kernel.scaled(gb, (THETA,), (T,))
+    out["alpha_beta_s"] = (None, sp.lambdify((T, THM), [sa, sb], modules=_MODULES_NP, cse=True))
     _SYM_CACHE[key] = out
     return out
 
