@@ -15,7 +15,7 @@ from functools import lru_cache
 import sympy as sp
 
 from .hierarchy import S, lam, moment_equation
-from .indices import D
+from .indices import D, coefficients
 from .kernel import a0, a2, alpha, beta
 
 sigma_ab, p, divJ = S("sigma_ab"), S("p"), S("divJ")
@@ -41,7 +41,6 @@ def constitutive() -> sp.Expr:
 @lru_cache(maxsize=None)
 def lame() -> dict[str, sp.Expr]:
     """Lambda and M of ``sigma = Lambda delta div J + M (grad J + grad J^T)``."""
-    from .indices import coefficients
     c = coefficients(constitutive(), [delta_ab * divJ, gradJ_ab, gradJ_ba])
     if sp.simplify(c[gradJ_ab] - c[gradJ_ba]) != 0:
         raise ArithmeticError("constitutive relation is not symmetric in grad J")

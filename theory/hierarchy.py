@@ -22,7 +22,7 @@ from functools import lru_cache
 import sympy as sp
 
 from . import kernel, sphere
-from .indices import D, Factor, IExpr, const, delta, reduce, tensor
+from .indices import D, Factor, IExpr, const, delta, named_structure, reduce, tensor
 
 lam = sp.Symbol("lam", positive=True)  # mean free path lambda
 a = sp.Symbol("a", positive=True)      # defect size
@@ -217,9 +217,5 @@ def moment_equation(k: int, harmonics: int = 2) -> MomentEquation:
     return MomentEquation(k, idx, sp.expand(lhs), sp.expand(rhs), parts)
 
 
-def S(name: str) -> sp.Symbol:
-    """The structure symbol of a fully indexed field, e.g. ``S('sigma_ab')``."""
-    from .indices import _STRUCTURE_SYMBOLS
-    s = sp.Symbol(name)
-    _STRUCTURE_SYMBOLS.add(s)
-    return s
+#: The structure symbol of a fully indexed field, e.g. ``S("sigma_ab")``.
+S = named_structure

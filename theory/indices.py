@@ -124,11 +124,16 @@ class IExpr:
 _STRUCTURE_SYMBOLS: set[sp.Symbol] = set()
 
 
-def structure_symbol(f: Factor) -> sp.Symbol:
-    """The SymPy symbol that stands for one (fully indexed) factor."""
-    s = sp.Symbol(f.name if not f.idx else f"{f.name}_{''.join(f.idx)}")
+def named_structure(name: str) -> sp.Symbol:
+    """The structure symbol called ``name`` (e.g. ``'sigma_ab'``), registered as such."""
+    s = sp.Symbol(name)
     _STRUCTURE_SYMBOLS.add(s)
     return s
+
+
+def structure_symbol(f: Factor) -> sp.Symbol:
+    """The SymPy symbol that stands for one (fully indexed) factor."""
+    return named_structure(f.name if not f.idx else f"{f.name}_{''.join(f.idx)}")
 
 
 def const(c) -> IExpr:

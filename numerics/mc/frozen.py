@@ -377,17 +377,16 @@ def simulate_chunk(scene: Scene, rng: np.random.Generator, n_samples: int) -> di
         ch = net.chains()
         _score(tally, k, ch, net.src)
         tally.n_events[k] = events
+        if scene.tallies.network and k == 0:
+            extra = {"network_chains": ch, "network_defects": defects, "network_types": net.types()}
         if scene.tallies.order_check and ok:
+            # settle() rebuilds from scratch, so the same network is simply rerun shuffled
             base = _bottom_of(ch, scene, net.src)
-            other = Network.__new__(Network)
-            other.__dict__ = dict(net.__dict__)
-            ok2, _ = other.settle(np.random.default_rng(rng.integers(2 ** 63)))
-            ch2 = other.chains()
+            ok2, _ = net.settle(np.random.default_rng(rng.integers(2 ** 63)))
+            ch2 = net.chains()
             b2 = _bottom_of(ch2, scene, net.src)
             delta_bottom[k] = float(np.max(np.abs(base - b2))) if ok2 else np.nan
             differs[k] = ok2 and (ch.shape != ch2.shape or delta_bottom[k] > 1e-12)
-        if scene.tallies.network and k == 0:
-            extra = {"network_chains": ch, "network_defects": defects, "network_types": net.types()}
     out = tally.result()
     out["unsettled"], out["retried"] = unsettled, retried
     if scene.tallies.order_check:
