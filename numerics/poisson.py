@@ -60,3 +60,20 @@ def nu(law, theta_max, dim: int = 2, digits: int = 15) -> PoissonResult:
         db = (f(dim, a, b * (1 + h)) - val) / (b * h) if b else 0
         err = abs(da) * m.error["alpha_scaled"] + abs(db) * m.error["beta_scaled"]
     return PoissonResult(val, err, m)
+
+
+@lru_cache(maxsize=None)
+def _confined_function():
+    from theory.elasticity import confined_ratio as k0
+    from theory.kernel import a0, a2
+    return sp.lambdify((D, a0, a2), k0(), "mpmath")
+
+
+def confined_ratio(law, theta_max, dim: int = 2, digits: int = 15) -> mp.mpf:
+    """sigma_xx / sigma_zz of a laterally confined layer (uniaxial strain), from the
+    derived constitutive law at this law's a0, a2; equal to nu in 2-D."""
+    m = moments(law, theta_max, dim, digits)
+    if m.diverges:
+        raise ValueError(f"theta_max = {theta_max}: a0 diverges for {law}; the confined ratio is its limit")
+    with mp.workdps(digits + 12):
+        return _confined_function()(dim, m.a0, m.a2)

@@ -67,6 +67,19 @@ def poisson() -> sp.Expr:
 
 
 @lru_cache(maxsize=None)
+def confined_ratio() -> sp.Expr:
+    """K0 = sigma_xx / sigma_zz under uniaxial strain (a laterally confined layer).
+
+    A uniform load on a layer infinite (or periodic) sideways: everything depends on the
+    depth z alone, J = J_z(z) e_z, so ``div J = d_z J_z`` is the only gradient and the
+    constitutive relation gives sigma_xx = Lambda e, sigma_zz = (Lambda + 2 M) e.  This
+    is the observable of the simulation that tests nu: in D = 2 it equals nu itself.
+    """
+    r = lame()["ratio"]
+    return sp.factor(sp.simplify(r / (r + 2)))
+
+
+@lru_cache(maxsize=None)
 def poisson_alpha_beta() -> sp.Expr:
     """nu in alpha = a0 - 1, beta = 1 - a2: no 0/0 as both vanish."""
     return sp.factor(sp.simplify(poisson().subs({a0: 1 + alpha, a2: 1 - beta})))

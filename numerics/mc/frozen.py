@@ -26,8 +26,6 @@ flagged ``unsettled`` (reported with every run, never dropped).
 from __future__ import annotations
 
 import math
-from collections import deque
-
 import numba
 import numpy as np
 
@@ -178,8 +176,36 @@ def ray_cast(ox, oz, nx_, nz_, tmin, exclude, px, pz, a, start, items, cell, w, 
     return -1, 1e300, tw, wall
 
 
+# chain status in the compiled core
+SETTLED, UNSETTLED, FULL = 0, 1, 2
+DROPPED = -10  # target of a chain dropped by the cutoff (walls are -1 - wall index)
+
+
+def source_rows(scene: Scene, rng: np.random.Generator) -> np.ndarray:
+    """The source's chains as rows (f, nx, nz, x, z): two chains at +-theta0 or one
+    vertical chain from the top centre, or a uniform load, a comb of vertical chains
+    ``source.spacing`` apart at a random offset, sharing the force equally (merging
+    makes the frozen model nonlinear, so a uniform load is not one chain at a random x)."""
+    th0, F = scene.theta0, scene.source.force
+    kind = scene.source.kind
+    if kind == "two-chains":
+        return np.array([[F / (2 * math.cos(th0)), sgn * math.sin(th0), math.cos(th0), 0.0, 0.0]
+                         for sgn in (1.0, -1.0)])
+    if kind == "vertical":
+        return np.array([[F, 0.0, 1.0, 0.0, 0.0]])
+    w, sp = scene.geometry.width / 2, scene.source.spacing
+    x = np.arange(-w + sp * rng.random(), w, sp)
+    rows = np.zeros((x.size, 5))
+    rows[:, 0], rows[:, 2], rows[:, 3] = F / x.size, 1.0, x
+    return rows
+
+
 class Network:
-    """The Psi-Y network of one sample; ``settle()`` runs the update procedure."""
+    """The Psi-Y network of one sample; ``settle()`` runs the update procedure.
+
+    The procedure itself is ``_settle`` (compiled): it is sequential by nature, each
+    update depending on the last, so it cannot be vectorized.
+    """
 
     def __init__(self, scene: Scene, rng: np.random.Generator, defects: np.ndarray):
         self.scene, self.box = scene, Box.from_scene(scene)
@@ -192,167 +218,261 @@ class Network:
         self.grid = Grid(defects, self.a, self.box.half_width, self.box.height)
         th1, th2 = scene.law.sample_angles(rng, m, scene.theta_max, 2)
         self.th1, self.th2 = th1, th2
-        self.w = scene.law.weights(th1, th2)
+        self.w = np.ascontiguousarray(scene.law.weights(th1, th2), dtype=float)
         self.side = np.where(rng.random(m) < 0.5, 1.0, -1.0)
+        self.trig = np.ascontiguousarray(np.stack([np.cos(th1), np.sin(th1), np.cos(th2), np.sin(th2)], axis=1))
         self.fc = scene.effects.cutoff if scene.effects.small_forces == "cutoff" else 0.0
         self.merging = scene.effects.merging
-
-    def _reset(self):
-        self.incoming = [[] for _ in range(self.m)]
-        self.outputs = [[] for _ in range(self.m + 1)]
-        # chain records: origin, target (>= 0 defect, -1 - wall, -10 dropped), f, nx, nz, ox, oz, end
-        self.ch = []
-        self.alive = []
-        self.rank = np.zeros(self.m + 1, np.int64)
-        self.parent = {}  # child chain id -> the incoming chain it split from
-
-    def _pos(self, node):
-        return (0.0, 0.0) if node == self.src else (self.px[node], self.pz[node])
-
-    def _emit(self, origin, f, nx_, nz_, queue, dirty):
-        ox, oz = self._pos(origin)
-        cid = len(self.ch)
-        if f < self.fc:
-            self.ch.append((origin, -10, f, nx_, nz_, ox, oz, ox, oz))
-            self.alive.append(True)
-            self.outputs[origin].append(cid)
-            return
-        g = self.grid
-        tmin = -1.0
-        while True:
-            j, te, tw, wall = ray_cast(ox, oz, nx_, nz_, tmin, origin, self.px, self.pz, self.a,
-                                       g.start, g.items, g.cell, g.w, g.h, g.nx, g.nz)
-            if j < 0 or not self._is_ancestor(j, origin):
-                break
-            tmin = te  # pass through an ancestor: no cycles
-        if j >= 0:
-            self.ch.append((origin, j, f, nx_, nz_, ox, oz, self.px[j], self.pz[j]))
-            self.incoming[j].append(cid)
-            if not dirty[j]:
-                dirty[j] = True
-                queue.append(j)
-        else:
-            self.ch.append((origin, -1 - wall, f, nx_, nz_, ox, oz, ox + tw * nx_, oz + tw * nz_))
-        self.alive.append(True)
-        self.outputs[origin].append(cid)
-
-    def _is_ancestor(self, j, node) -> bool:
-        """Is defect j upstream of ``node`` (through alive incoming chains)?
-
-        Pruned by rank (1 + the largest rank of a node's parents, set when the node is
-        updated): an ancestor has a smaller rank.  Ranks can be stale while nodes wait
-        in the queue, but in a settled network every node was updated after its inputs
-        last changed, so ranks grow along every chain and no cycle can remain.
-        """
-        if not self.incoming[j] and not self.outputs[j]:
-            return False  # a free defect is nobody's ancestor
-        rank = self.rank
-        rj = rank[j]
-        if rj >= rank[node]:
-            return False
-        seen, stack = set(), [node]
-        while stack:
-            k = stack.pop()
-            if k == j:
-                return True
-            if k == self.src or k in seen or rank[k] <= rj:
-                continue
-            seen.add(k)
-            stack.extend(self.ch[c][0] for c in self.incoming[k])
-        return False
+        self.source = source_rows(scene, rng)
+        self._capacity = 16 * (m + 1)
+        self._state = None
 
     def settle(self, order_rng: np.random.Generator | None = None) -> tuple[bool, int]:
-        """Build the network from scratch; True if it settled within the work cap."""
-        self._reset()
-        s = self.scene
-        queue = deque()
-        dirty = np.zeros(self.m, bool)
-        th0, F = s.theta0, s.source.force
-        if s.source.kind == "two-chains":
-            for sgn in (1.0, -1.0):
-                self._emit(self.src, F / (2 * math.cos(th0)), sgn * math.sin(th0), math.cos(th0), queue, dirty)
-        else:
-            self._emit(self.src, F, 0.0, 1.0, queue, dirty)
-        cap, events = s.effects.max_events, 0
-        while queue:
-            if order_rng is not None and len(queue) > 1:
-                k = int(order_rng.integers(len(queue)))
-                queue.rotate(-k)
-            d = queue.popleft()
-            dirty[d] = False
-            events += 1
-            if events > cap:
-                return False, events
-            self._update(d, queue, dirty)
-        return True, events
+        """Build the network from scratch; True if it settled within the work cap.
 
-    def _delete(self, c, queue, dirty):
-        """Delete chain c: its target loses an incoming chain and is recomputed."""
-        self.alive[c] = False
-        tgt = self.ch[c][1]
-        if tgt >= 0:
-            self.incoming[tgt].remove(c)
-            if not dirty[tgt]:
-                dirty[tgt] = True
-                queue.append(tgt)
-
-    def _split(self, d, c, queue, dirty):
-        """The two children of incoming chain c at defect d (frozen angles of d)."""
-        _, _, f, nx_, nz_, *_ = self.ch[c]
-        s = self.side[d]
-        px_, pz_ = -nz_ * s, nx_ * s  # perpendicular, mirrored per defect
-        c1, s1 = math.cos(self.th1[d]), math.sin(self.th1[d])
-        c2, s2 = math.cos(self.th2[d]), math.sin(self.th2[d])
-        for w, ux, uz in ((self.w[d, 0], c1 * nx_ + s1 * px_, c1 * nz_ + s1 * pz_),
-                          (self.w[d, 1], c2 * nx_ - s2 * px_, c2 * nz_ - s2 * pz_)):
-            self.parent[len(self.ch)] = c
-            self._emit(d, f * w, ux, uz, queue, dirty)
-
-    def _update(self, d, queue, dirty):
-        inc = self.incoming[d]
-        if not self.merging:
-            # without merging every incoming chain splits on its own: only the children
-            # of chains that left are deleted, only chains without children are split
-            live = set(inc)
-            keep = []
-            for c in self.outputs[d]:
-                if self.alive[c] and self.parent[c] not in live:
-                    self._delete(c, queue, dirty)
-                elif self.alive[c]:
-                    keep.append(c)
-            self.outputs[d] = keep
-            done = {self.parent[c] for c in keep}
-            if inc:
-                self.rank[d] = 1 + max(self.rank[self.ch[c][0]] for c in inc)
-            for c in list(inc):
-                if c not in done:
-                    self._split(d, c, queue, dirty)
-            return
-        # merging: the node's output depends on all its inputs, so it is recomputed whole
-        for c in self.outputs[d]:
-            if self.alive[c]:
-                self._delete(c, queue, dirty)
-        self.outputs[d] = []
-        if not inc:
-            return
-        self.rank[d] = 1 + max(self.rank[self.ch[c][0]] for c in inc)
-        if len(inc) == 1:
-            self._split(d, inc[0], queue, dirty)
-            return
-        rx = sum(self.ch[c][2] * self.ch[c][3] for c in inc)
-        rz = sum(self.ch[c][2] * self.ch[c][4] for c in inc)
-        f = math.hypot(rx, rz)
-        if f > 0:
-            self._emit(d, f, rx / f, rz / f, queue, dirty)
+        ``order_rng`` shuffles the processing order (each step takes a random queued
+        node instead of the oldest); None is first in, first out.
+        """
+        seed = -1 if order_rng is None else int(order_rng.integers(2 ** 62))
+        g = self.grid
+        while True:
+            state = _settle(self.px, self.pz, self.a, self.trig, self.w, self.side, self.source,
+                            self.fc, self.merging, self.scene.effects.max_events, seed, self._capacity,
+                            g.start, g.items, g.cell, g.w, g.h, g.nx, g.nz)
+            if state[0] != FULL:
+                break
+            self._capacity *= 2  # the run is deterministic, so a rerun with room is the same run
+        self._state = state
+        return state[0] == SETTLED, int(state[1])
 
     def chains(self) -> np.ndarray:
         """Alive chains as an array: origin, target, f, nx, nz, x0, z0, x1, z1."""
-        rows = [r for r, ok in zip(self.ch, self.alive) if ok]
-        return np.array(rows, float).reshape(-1, 9)
+        _, _, n, ci, cf, alive, _ = self._state
+        keep = np.flatnonzero(alive[:n])
+        return np.concatenate([ci[keep, :2].astype(float), cf[keep]], axis=1)
 
     def types(self) -> np.ndarray:
         """Per defect: 0 free, 1 split (one parent), 2 merge (two or more parents)."""
-        return np.minimum(np.array([len(i) for i in self.incoming]), 2)
+        return np.minimum(self._state[6], 2)
+
+
+@numba.njit(cache=True)
+def _settle(px, pz, a, trig, wgt, side, source, fc, merging, cap, seed, capacity,
+            start, items, cell, w, h, gnx, gnz):  # pragma: no cover - compiled
+    """The update procedure of the module docstring, from an empty network.
+
+    Chains live in flat arrays: ``ci`` = (origin, target, parent chain), ``cf`` = (f, nx,
+    nz, x0, z0, x1, z1).  Incoming chains of a node form a doubly linked list in arrival
+    order, outputs a singly linked list; queued nodes a ring buffer (each node at most
+    once, marked dirty).  Returns (status, events, chains made, ci, cf, alive, incoming counts);
+    status FULL means ``capacity`` chains were not enough.
+    """
+    m = px.shape[0]
+    src = m
+    ci = np.empty((capacity, 3), np.int64)
+    cf = np.empty((capacity, 7))
+    alive = np.zeros(capacity, np.bool_)
+    in_next = np.empty(capacity, np.int64)
+    in_prev = np.empty(capacity, np.int64)
+    out_next = np.empty(capacity, np.int64)
+    mark = np.zeros(capacity, np.int64)
+    in_head = -np.ones(m, np.int64)
+    in_tail = -np.ones(m, np.int64)
+    n_in = np.zeros(m, np.int64)
+    out_head = -np.ones(m + 1, np.int64)
+    rank = np.zeros(m + 1, np.int64)
+    queue = np.empty(m + 1, np.int64)
+    dirty = np.zeros(m, np.bool_)
+    seen = np.zeros(m + 1, np.int64)
+    stack = np.empty(capacity + 1, np.int64)
+    if seed >= 0:
+        np.random.seed(seed)
+    # scalar state in small arrays so the helpers can update it
+    st = np.zeros(5, np.int64)  # 0 chains, 1 queue head, 2 queue length, 3 stamp, 4 overflow
+    for s in range(source.shape[0]):
+        _emit(src, source[s, 3], source[s, 4], source[s, 0], source[s, 1], source[s, 2], -1, px, pz, a, fc, ci, cf, alive,
+              in_next, in_prev, in_head, in_tail, n_in, out_next, out_head, rank, queue, dirty,
+              seen, stack, st, start, items, cell, w, h, gnx, gnz)
+    events = 0
+    while st[2] > 0:
+        if st[4]:
+            return FULL, events, st[0], ci, cf, alive, n_in
+        qh, ql = st[1], st[2]
+        if seed >= 0 and ql > 1:
+            k = (qh + np.random.randint(0, ql)) % (m + 1)
+            queue[qh], queue[k] = queue[k], queue[qh]
+        d = queue[qh]
+        st[1], st[2] = (qh + 1) % (m + 1), ql - 1
+        dirty[d] = False
+        events += 1
+        if events > cap:
+            return UNSETTLED, events, st[0], ci, cf, alive, n_in
+        # the outputs to delete: all of them when merging (the output depends on every
+        # input); without merging only the children of chains that have left
+        st[3] += 1
+        stamp = st[3]
+        if not merging:
+            c = in_head[d]
+            while c >= 0:
+                mark[c] = stamp
+                c = in_next[c]
+        keep_head = -1
+        c = out_head[d]
+        while c >= 0:
+            nxt = out_next[c]
+            if alive[c]:
+                p = ci[c, 2]
+                if merging or abs(mark[p]) != stamp:  # both children of a live chain stay
+                    _delete(c, ci, alive, in_next, in_prev, in_head, in_tail, n_in, queue, dirty, st)
+                else:
+                    out_next[c] = keep_head
+                    keep_head = c
+                    mark[p] = -stamp  # this incoming chain already has its children
+            c = nxt
+        out_head[d] = keep_head
+        if n_in[d] == 0:
+            continue
+        r = 0
+        c = in_head[d]
+        while c >= 0:
+            r = max(r, rank[ci[c, 0]])
+            c = in_next[c]
+        rank[d] = r + 1
+        if not merging or n_in[d] == 1:
+            c = in_head[d]
+            while c >= 0:
+                if merging or mark[c] != -stamp:
+                    f, nx_, nz_ = cf[c, 0], cf[c, 1], cf[c, 2]
+                    sd = side[d]
+                    qx, qz = -nz_ * sd, nx_ * sd  # perpendicular, mirrored per defect
+                    c1, s1, c2, s2 = trig[d, 0], trig[d, 1], trig[d, 2], trig[d, 3]
+                    _emit(d, px[d], pz[d], f * wgt[d, 0], c1 * nx_ + s1 * qx, c1 * nz_ + s1 * qz, c, px, pz, a, fc, ci, cf,
+                          alive, in_next, in_prev, in_head, in_tail, n_in, out_next, out_head, rank, queue,
+                          dirty, seen, stack, st, start, items, cell, w, h, gnx, gnz)
+                    _emit(d, px[d], pz[d], f * wgt[d, 1], c2 * nx_ - s2 * qx, c2 * nz_ - s2 * qz, c, px, pz, a, fc, ci, cf,
+                          alive, in_next, in_prev, in_head, in_tail, n_in, out_next, out_head, rank, queue,
+                          dirty, seen, stack, st, start, items, cell, w, h, gnx, gnz)
+                c = in_next[c]
+        else:
+            rx, rz = 0.0, 0.0
+            c = in_head[d]
+            while c >= 0:
+                rx += cf[c, 0] * cf[c, 1]
+                rz += cf[c, 0] * cf[c, 2]
+                c = in_next[c]
+            f = math.hypot(rx, rz)
+            if f > 0:
+                _emit(d, px[d], pz[d], f, rx / f, rz / f, -1, px, pz, a, fc, ci, cf, alive, in_next, in_prev, in_head,
+                      in_tail, n_in, out_next, out_head, rank, queue, dirty, seen, stack, st,
+                      start, items, cell, w, h, gnx, gnz)
+    if st[4]:
+        return FULL, events, st[0], ci, cf, alive, n_in
+    return SETTLED, events, st[0], ci, cf, alive, n_in
+
+
+@numba.njit(cache=True)
+def _emit(origin, ox, oz, f, nx_, nz_, parent, px, pz, a, fc, ci, cf, alive, in_next, in_prev, in_head, in_tail,
+          n_in, out_next, out_head, rank, queue, dirty, seen, stack, st,
+          start, items, cell, w, h, gnx, gnz):  # pragma: no cover - compiled
+    """Cast a chain from ``origin``; it stops at the first defect that is not one of its
+    ancestors (no cycles), at a wall, or at once if below the cutoff."""
+    cid = st[0]
+    if cid >= ci.shape[0]:
+        st[4] = 1
+        return
+    st[0] = cid + 1
+    m = px.shape[0]
+    ci[cid, 0], ci[cid, 2] = origin, parent
+    cf[cid, 0], cf[cid, 1], cf[cid, 2], cf[cid, 3], cf[cid, 4] = f, nx_, nz_, ox, oz
+    alive[cid] = True
+    out_next[cid] = out_head[origin]
+    out_head[origin] = cid
+    if f < fc:
+        ci[cid, 1] = DROPPED
+        cf[cid, 5], cf[cid, 6] = ox, oz
+        return
+    tmin = -1.0
+    while True:
+        j, te, tw, wall = ray_cast(ox, oz, nx_, nz_, tmin, origin, px, pz, a, start, items, cell, w, h, gnx, gnz)
+        if j < 0 or not _is_ancestor(j, origin, m, ci, in_next, in_head, out_head, rank, seen, stack, st):
+            break
+        tmin = te  # pass through an ancestor
+    if j >= 0:
+        ci[cid, 1] = j
+        cf[cid, 5], cf[cid, 6] = px[j], pz[j]
+        # append to j's incoming list (arrival order)
+        in_next[cid], in_prev[cid] = -1, in_tail[j]
+        if in_tail[j] >= 0:
+            in_next[in_tail[j]] = cid
+        else:
+            in_head[j] = cid
+        in_tail[j] = cid
+        n_in[j] += 1
+        if not dirty[j]:
+            dirty[j] = True
+            queue[(st[1] + st[2]) % (m + 1)] = j
+            st[2] += 1
+    else:
+        ci[cid, 1] = -1 - wall
+        cf[cid, 5], cf[cid, 6] = ox + tw * nx_, oz + tw * nz_
+
+
+@numba.njit(cache=True)
+def _delete(c, ci, alive, in_next, in_prev, in_head, in_tail, n_in, queue, dirty, st):  # pragma: no cover
+    """Delete chain c: its target loses an incoming chain and is queued for an update."""
+    alive[c] = False
+    t = ci[c, 1]
+    if t < 0:
+        return
+    p, q = in_prev[c], in_next[c]
+    if p >= 0:
+        in_next[p] = q
+    else:
+        in_head[t] = q
+    if q >= 0:
+        in_prev[q] = p
+    else:
+        in_tail[t] = p
+    n_in[t] -= 1
+    if not dirty[t]:
+        dirty[t] = True
+        m1 = queue.shape[0]
+        queue[(st[1] + st[2]) % m1] = t
+        st[2] += 1
+
+
+@numba.njit(cache=True)
+def _is_ancestor(j, node, m, ci, in_next, in_head, out_head, rank, seen, stack, st):  # pragma: no cover
+    """Is defect j upstream of ``node`` (through alive incoming chains)?
+
+    Pruned by rank (1 + the largest rank of a node's parents, set when the node is
+    updated): an ancestor has a smaller rank.  Ranks can be stale while nodes wait in
+    the queue, but in a settled network every node was updated after its inputs last
+    changed, so ranks grow along every chain and no cycle can remain.
+    """
+    if in_head[j] < 0 and out_head[j] < 0:
+        return False  # a free defect is nobody's ancestor
+    rj = rank[j]
+    if rj >= rank[node]:
+        return False
+    st[3] += 1
+    stamp = st[3]
+    top = 0
+    stack[0] = node
+    while top >= 0:
+        k = stack[top]
+        top -= 1
+        if k == j:
+            return True
+        if k == m or seen[k] == stamp or rank[k] <= rj:
+            continue
+        seen[k] = stamp
+        c = in_head[k]
+        while c >= 0:
+            top += 1
+            stack[top] = ci[c, 0]
+            c = in_next[c]
+    return False
 
 
 def simulate_chunk(scene: Scene, rng: np.random.Generator, n_samples: int) -> dict:
@@ -376,6 +496,11 @@ def simulate_chunk(scene: Scene, rng: np.random.Generator, n_samples: int) -> di
         unsettled[k], retried[k] = not ok, tries
         ch = net.chains()
         _score(tally, k, ch, net.src)
+        if tally.fields_on:
+            live = ch[ch[:, 1] != DROPPED]
+            seg = live[:, 7:9] - live[:, 5:7]
+            tally.track(np.full(live.shape[0], k), live[:, 5:7], live[:, 3:5], live[:, 2],
+                        np.hypot(seg[:, 0], seg[:, 1]), rng)
         tally.n_events[k] = events
         if scene.tallies.network and k == 0:
             extra = {"network_chains": ch, "network_defects": defects, "network_types": net.types()}

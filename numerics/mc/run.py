@@ -59,11 +59,14 @@ class RunResult:
     def summary(self) -> dict:
         """The JSON record of the run (the CLI prints it with --json)."""
         d = self.data
+        unsettled = d["unsettled"].astype(bool) if "unsettled" in d else np.zeros(self.samples, bool)
         out = {"scene": self.scene.to_dict(), "seed": self.seed, "samples": self.samples,
                "chunk": self.chunk, "version": __version__,
                "wall_seconds": round(self.wall_seconds, 4),
                "engine_seconds": round(self.cpu_seconds, 4),
-               "ledger_residual": float(np.max(d["ledger_residual"])),
+               # an unsettled network is scored as it stands, with chains still pending,
+               # so its ledger need not close: reported apart
+               "ledger_residual": float(np.max(d["ledger_residual"][~unsettled], initial=0.0)),
                "ledger_residual_mean_vec": [float(v) for v in d["ledger_residual_vec"].mean(axis=0)],
                "ledger_residual_mean_vec_error": [float(v) for v in
                                                   d["ledger_residual_vec"].std(axis=0, ddof=1) / math.sqrt(self.samples)]
@@ -82,6 +85,11 @@ class RunResult:
         for key in ("unsettled", "order_differs", "retried"):
             if key in d:
                 out[key] = int(np.sum(d[key]))
+        if np.any(unsettled):
+            out["ledger_residual_unsettled"] = float(np.max(d["ledger_residual"][unsettled]))
+            if "bottom_integral" in d and np.sum(~unsettled) > 1:
+                b = d["bottom_integral"][~unsettled]
+                out["bottom_integral_settled_only"] = [float(b.mean()), float(b.std(ddof=1) / math.sqrt(b.size))]
         if "order_delta_bottom" in d:
             out["order_delta_bottom_max"] = float(np.max(d["order_delta_bottom"]))
         return out

@@ -41,6 +41,7 @@ class Source:
     kind: str = "two-chains"      # 'two-chains' at +-theta0, 'vertical', 'uniform'
     theta0: str = "30deg"
     force: float = 1.0
+    spacing: float = 4.0          # uniform load on a frozen medium: chains this far apart
 
 
 @dataclass
@@ -149,6 +150,9 @@ def validate(s: Scene) -> None:
     except ValueError as err:
         raise SceneError(str(err)) from None
     _positive("source.force", src.force)
+    _positive("source.spacing", src.spacing)
+    if src.kind == "uniform" and src.spacing > g.width:
+        _fail("source.spacing", src.spacing, f"at most the width {g.width}")
     if m.kind not in ("frozen", "annealed"):
         _fail("medium.kind", m.kind, "'frozen' or 'annealed'")
     _positive("medium.defect_density", m.defect_density)
@@ -182,8 +186,9 @@ def validate(s: Scene) -> None:
         _fail("effects.branching", e.branching, "'full' or 'sample'")
     if e.branching == "sample" and m.kind == "frozen":
         _fail("effects.branching", "sample", "'full' for a frozen medium (its network keeps every child)")
-    if not isinstance(e.max_events, int) or e.max_events < 100:
-        _fail("effects.max_events", e.max_events, "an integer >= 100")
+    if not isinstance(e.max_events, int) or not 100 <= e.max_events <= 20_000_000:
+        # a frozen sample keeps every chain it ever made, about 250 bytes per update
+        _fail("effects.max_events", e.max_events, "an integer in [100, 20000000] (memory grows with it)")
     if not isinstance(e.retries, int) or e.retries < 0:
         _fail("effects.retries", e.retries, "an integer >= 0")
     if not isinstance(t.bottom_bins, int) or not 1 <= t.bottom_bins <= 100_000:
@@ -193,8 +198,8 @@ def validate(s: Scene) -> None:
         _fail("tallies.field_cells", t.field_cells, "[nx, nz], integers in [1, 2000]")
     if t.order_check and m.kind != "frozen":
         _fail("tallies.order_check", True, "only for a frozen medium")
-    if t.fields and m.kind == "frozen":
-        _fail("tallies.fields", True, "only for an annealed medium in this version")
+    if t.fields and g.dim != 2:
+        _fail("tallies.fields", True, "only in 2-D in this version")
 
 
 def from_dict(data: dict, name: str = "scene") -> Scene:

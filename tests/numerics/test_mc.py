@@ -37,6 +37,9 @@ def frozen(h=60.0, **effects):
     ({"geometry": {"width": -5}}, "geometry.width"),
     ({"splitting": {"law": "nope"}}, "law"),
     ({"effects": {"branching": "sample"}}, "effects.branching"),
+    ({"source": {"kind": "uniform", "spacing": 5000.0}}, "source.spacing"),
+    ({"geometry": {"dim": 3}, "medium": {"kind": "annealed"}, "effects": {"merging": False},
+      "tallies": {"fields": True}}, "tallies.fields"),
 ])
 def test_scene_errors(data, word):
     with pytest.raises(SceneError, match=word.replace(".", r"\.")):
@@ -162,6 +165,32 @@ def test_frozen_network_types_and_order_report():
     assert np.sum(types == 1) > 10 and np.sum(types == 2) >= 1   # splits and merges occur
     sm = r.summary()
     assert "order_differs" in sm and "unsettled" in sm
+
+
+def test_frozen_uniform_load_and_fields():
+    from numerics.mc.frozen import Network, place_defects, source_rows
+    s = frozen(h=40.0)
+    s.source.kind, s.source.spacing = "uniform", 6.0
+    s.tallies.fields = True
+    rows = source_rows(s, np.random.default_rng(0))
+    # a comb across the full width 120, 6 apart, sharing the unit force
+    assert rows.shape[0] == 20 and np.sum(rows[:, 0]) == pytest.approx(1.0, abs=1e-15)
+    assert np.allclose(np.diff(rows[:, 3]), 6.0) and np.all(np.abs(rows[:, 3]) <= 60)
+    r = run(s, 3, seed=8)
+    assert np.max(r.data["ledger_residual"]) < 1e-12
+    # the track-length field puts each segment's f * length in one cell: the grid total
+    # equals the sum over the network's segments, recomputed here from the chains
+    rng = np.random.default_rng(1)
+    d = place_defects(rng, 60.0, 40.0, 0.028, 1.0)
+    net = Network(s, rng, d)
+    assert net.settle()[0]
+    ch = net.chains()
+    fl = np.sum(ch[:, 2] * np.hypot(ch[:, 7] - ch[:, 5], ch[:, 8] - ch[:, 6]))
+    from numerics.mc.tallies import ChunkTally
+    t = ChunkTally(s, 1)
+    seg = ch[:, 7:9] - ch[:, 5:7]
+    t.track(np.zeros(ch.shape[0], int), ch[:, 5:7], ch[:, 3:5], ch[:, 2], np.hypot(seg[:, 0], seg[:, 1]), rng)
+    assert t.fields[0, 0].sum() == pytest.approx(fl, rel=1e-12) and fl > 40.0
 
 
 def test_cli_simulate_json(tmp_path, capsys):

@@ -71,3 +71,11 @@ def test_explicit_components(dim):
                         + lm["M"] * (sp.diff(J[b_], x[a_]) + sp.diff(J[a_], x[b_])))
             assert sp.simplify(sig[a_, b_] - expected) == 0, (a_, b_)
     assert sp.simplify(ex["nu"] - el.poisson().subs(D, dim)) == 0
+
+
+def test_confined_ratio_is_the_classical_k0():
+    # classical isotropic elasticity under uniaxial strain: K0 = nu / (1 - (D - 2) nu),
+    # that is nu in 2-D and nu / (1 - nu) in 3-D
+    nu = el.poisson()
+    assert sp.simplify(el.confined_ratio() - nu / (1 - (D - 2) * nu)) == 0
+    assert sp.simplify((el.confined_ratio() - nu).subs(D, 2)) == 0

@@ -1,0 +1,101 @@
+"""A test of the predicted nu itself: the lateral stress ratio of a confined layer.
+
+A uniform load on a layer with periodic sides depends on the depth z alone, and the
+derived constitutive law then gives ``sigma_xx / sigma_zz = Lambda / (Lambda + 2M)`` in
+the bulk (``theory.elasticity.confined_ratio``; it equals nu in 2-D).  The annealed
+simulation tallies sigma on horizontal slabs by track length; the ratio is read in the
+middle fifth of the layer, away from the top and bottom boundary layers.  A ratio above 1
+(horizontal stress above the vertical one under a vertical load) is the signature of
+nu > 1/(D-1) = 1, the paper's bound.
+
+Why not a point load: in 2-D the stress of a body loaded by tractions alone does not
+depend on the elastic constants (Flamant's half-plane solution has no nu), so the bottom
+response G_e cannot test nu; a confined layer can.
+
+Deep layers are expensive: with periodic sides no force is lost sideways, the force in
+the layer grows with depth (the supercritical branching of the critical-size check) and
+so does the number of chains; theta_M = 75 deg is out of reach already at h = 80.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from numerics.mc.run import run as mc_run
+from numerics.mc.scene import from_dict
+from numerics.poisson import confined_ratio
+
+from .common import Check, plt, verdict
+
+LAW = "independent-angles"
+#: (theta_M, h, samples per batch); 8 batches with their own seeds give the error
+CASES_QUICK = (("60deg", 100.0, 48),)
+CASES_FULL = (("45deg", 150.0, 256), ("45deg", 250.0, 64), ("60deg", 100.0, 256), ("60deg", 140.0, 64))
+BATCHES = 8
+SLAB = 10.0  # thickness of the tally slabs
+
+
+def scene(theta: str, h: float):
+    return from_dict({"geometry": {"width": 100.0, "height": h, "sides": "periodic"},
+                      "source": {"kind": "uniform"},
+                      "medium": {"kind": "annealed", "defect_density": 0.028},
+                      "splitting": {"law": LAW, "theta_max": theta},
+                      "effects": {"merging": False, "small_forces": "roulette", "cutoff": 1e-2,
+                                  "branching": "full"},
+                      "tallies": {"fields": True, "field_cells": [1, int(round(h / SLAB))], "bottom": True,
+                                  "bottom_bins": 10}}, "confined-layer")
+
+
+def profile(theta: str, h: float, n: int, seed: int):
+    """sigma_xx / sigma_zz per slab for each batch (BATCHES, slabs), and the slab depths."""
+    s = scene(theta, h)
+    nz = s.tallies.field_cells[1]
+    ratios = []
+    for b in range(BATCHES):
+        r = mc_run(s, n, seed=seed + b)
+        T = (r.data["fields_sum"] / int(r.data["n"])).reshape(6, nz)
+        ratios.append(T[3] / T[5])
+    z = (np.arange(nz) + 0.5) * h / nz
+    return np.array(ratios), z
+
+
+def run(quick: bool, out) -> list[Check]:
+    cases = CASES_QUICK if quick else CASES_FULL
+    p = plt()
+    fig, ax = p.subplots(figsize=(7, 4.5))
+    checks, rows = [], []
+    for k, (theta, h, n) in enumerate(cases):
+        rat, z = profile(theta, h, n, seed=900 + 10 * k)
+        mid = np.abs(z - h / 2) <= h / 10
+        per_batch = rat[:, mid].mean(axis=1)
+        m, se = float(per_batch.mean()), float(per_batch.std(ddof=1) / math.sqrt(BATCHES))
+        k0 = float(confined_ratio(LAW, theta, 2))
+        lam = scene(theta, h).mean_free_path
+        rows.append((theta, h, m, se, k0))
+        line = ax.errorbar(z / h, rat.mean(axis=0), rat.std(axis=0, ddof=1) / math.sqrt(BATCHES), fmt=".-",
+                           label=f"theta_M = {theta}, h = {h:g} ({h / lam:.1f} lambda)")
+        ax.axhline(k0, color=line[0].get_color(), ls="--", lw=0.8)
+        common = (f"{LAW}, theta_M = {theta}, h = {h:g} = {h / lam:.1f} lambda, periodic 2w = 100, uniform load, "
+                  f"{BATCHES} batches x {n} samples (seeds {900 + 10 * k}..), mid-layer |z - h/2| <= h/10")
+        checks.append(Check(
+            f"confined layer sigma_xx/sigma_zz = nu ({theta}, h={h:g})",
+            "bulk lateral stress ratio of the derived constitutive law, Lambda/(Lambda+2M) = nu (2-D)",
+            f"{k0:.4f} (derived)", m, se, verdict(abs(m - k0) < 3 * se), "3 standard errors (batch means)",
+            common + f"; derived minus measured {k0 - m:+.3f}"))
+        checks.append(Check(
+            f"nu > 1/(D-1) seen ({theta}, h={h:g})", "nu >= 1/(D-1): sigma_xx > sigma_zz under a vertical "
+            "load (the bound, read on the confined layer)", "> 1", m, se, verdict(m - 1 > 3 * se),
+            "ratio - 1 > 3 standard errors", common))
+    ax.axhline(1.0, color="k", lw=0.6)
+    ax.set_xlabel("z / h")
+    ax.set_ylabel("sigma_xx / sigma_zz")
+    ax.set_title("Confined layer under a uniform load (annealed); dashed: derived nu")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = out / "nu_layer.png"
+    fig.savefig(path, dpi=150)
+    p.close(fig)
+    for c in checks:
+        c.figures = [path]
+    return checks

@@ -1,0 +1,114 @@
+"""The response at h >> lambda against G_e: annealed, frozen with merging, frozen without.
+
+The Boltzmann theory describes the annealed process (no positions, no merging); the
+paper simulates the frozen one with merging and compares it with the elastic response.
+Here the three are run on the same box (2w = 500, theta_M = 30 deg, rho_d = 0.028,
+lambda = 1/(2 a rho_d) = 17.9) at depths of several lambda, each bottom profile is
+normalized on |x| <= 2h and compared with G_e (normalized on the same window) and with a
+Gaussian of the same rms width, by the L1 distance.  The effect of merging is measured on
+two scalars with bootstrap errors, the rms width / h and the central dip G(0) / G(peak)
+(peak bins at |x| = h tan 30 deg), frozen with merging minus frozen without.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from numerics.mc.tallies import bottom_profile
+
+from .common import Check, elastic, plt, profile_width, verdict
+from .simulations import simulate
+
+MODELS = {"annealed": ("annealed", ("geometry.width=500", "splitting.law=independent-angles",
+                                    "tallies.bottom_bins=100")),
+          "frozen, merging": ("fig4", ()),
+          "frozen, no merging": ("fig4", ("effects.merging=false",))}
+
+
+def _shape(per: np.ndarray, x: np.ndarray, h: float) -> np.ndarray:
+    """Mean profile over the rows of ``per`` normalized to unit area on |x| <= 2h."""
+    win = np.abs(x) <= 2 * h
+    g = per.mean(axis=0)[win]
+    return g / (g.sum() * (x[1] - x[0]))
+
+
+def _scalars(g: np.ndarray, xw: np.ndarray, h: float) -> np.ndarray:
+    """(rms width / h, G(0) / G(+-h tan 30deg)) of a normalized profile."""
+    c = np.abs(xw) <= max(0.08 * h, 5.0)
+    pk = np.abs(np.abs(xw) - h * np.tan(np.radians(30))) <= max(0.08 * h, 5.0)
+    return np.array([profile_width(xw, g) / h, g[c].mean() / g[pk].mean()])
+
+
+def _l1(a: np.ndarray, b: np.ndarray, dx: float) -> float:
+    return float(np.sum(np.abs(a - b)) * dx)
+
+
+def run(quick: bool, out) -> list[Check]:
+    # lambda = 17.9, but at theta_M = 30 deg a direction is forgotten only after many
+    # collisions: h = 100 is still two-peaked; the full run goes to Figure 4's h = 400
+    # (its 1000 samples with merging are the Figure 4 run itself, shared through the cache)
+    hs = (100,) if quick else (200, 400)
+    n_frozen = {"frozen, merging": 40 if quick else 1000, "frozen, no merging": 40 if quick else 200}
+    n_annealed = 8192 if quick else 65536
+    rng = np.random.default_rng(11)
+    p = plt()
+    fig, axes = p.subplots(1, len(hs), figsize=(6 * len(hs), 4.3), squeeze=False)
+    rows, checks = [], []
+    for ax, h in zip(axes[0], hs):
+        shapes, boots, runs = {}, {}, {}
+        for name, (scene, ov) in MODELS.items():
+            n = n_annealed if scene == "annealed" else n_frozen[name]
+            r = simulate(scene, n, ov + (f"geometry.height={h}",))
+            x = bottom_profile(r.data, r.scene)["x"]
+            per = r.data["bottom_samples"]
+            shapes[name] = _shape(per, x, h)
+            # bootstrap over samples for the error of every distance below
+            boots[name] = [_shape(per[rng.integers(0, per.shape[0], per.shape[0])], x, h) for _ in range(100)]
+            runs[name] = r
+        win = np.abs(x) <= 2 * h
+        xw, dx = x[win], x[1] - x[0]
+        ge = elastic(xw, h)
+        ge = ge / (ge.sum() * dx)
+        for name, g in shapes.items():
+            s = profile_width(xw, g)
+            gauss = np.exp(-xw ** 2 / (2 * s * s))
+            gauss /= gauss.sum() * dx
+            d_e, d_g = _l1(g, ge, dx), _l1(g, gauss, dx)
+            e_e = float(np.std([_l1(b, ge, dx) for b in boots[name]]))
+            trust = runs[name].summary()["bottom_integral_stats"]["trustworthy"]
+            rows.append((h, name, runs[name].samples, d_e, e_e, d_g, s / h, trust))
+            ax.plot(xw / h, g * h, label=f"{name}: L1 to G_e {d_e:.3f}")
+        ax.plot(xw / h, ge * h, "k--", label="elastic G_e")
+        ax.set_xlabel("x / h")
+        ax.set_ylabel("h G(x, h), unit area on |x| <= 2h")
+        ax.set_title(f"h = {h} ({h / runs['annealed'].scene.mean_free_path:.1f} lambda), 2w = 500")
+        ax.legend(fontsize=7)
+        xs = {k: (_scalars(shapes[k], xw, h), np.std([_scalars(b, xw, h) for b in boots[k]], axis=0))
+              for k in ("frozen, merging", "frozen, no merging")}
+        diff = xs["frozen, merging"][0] - xs["frozen, no merging"][0]
+        err = np.hypot(xs["frozen, merging"][1], xs["frozen, no merging"][1])
+        checks.append(Check(
+            f"merging negligible (h={h})", "the Boltzmann equation neglects merging (the Y process)",
+            "no effect (implicit)", f"width/h {diff[0]:+.3f}, dip {diff[1]:+.3f}",
+            f"{err[0]:.3f}, {err[1]:.3f}", verdict(bool(np.all(np.abs(diff) < 3 * err))),
+            "merging minus no merging, rms width / h and dip G(0)/G(peak), each within 3 bootstrap se",
+            f"{runs['frozen, merging'].samples} samples with merging, {runs['frozen, no merging'].samples} without; "
+            + "; ".join(f"{k}: width/h {v[0][0]:.3f}+-{v[1][0]:.3f}, dip {v[0][1]:.3f}+-{v[1][1]:.3f}"
+                        for k, v in xs.items()), extra={"difference": diff.tolist(), "error": err.tolist()}))
+    fig.suptitle("Response at depth: annealed (Boltzmann) and frozen with / without merging, against G_e")
+    fig.tight_layout()
+    path = out / "response_models.png"
+    fig.savefig(path, dpi=150)
+    p.close(fig)
+    h = hs[-1]
+    ann = next(r for r in rows if r[0] == h and r[1] == "annealed")
+    detail = "; ".join(f"h={hh} {nm} ({k} samples): L1 to G_e {de:.3f}+-{ee:.3f}, to Gaussian {dg:.3f}, "
+                       f"rms width/h {w:.3f}{'' if ok else ' (NOT trustworthy)'}"
+                       for hh, nm, k, de, ee, dg, w, ok in rows)
+    checks.insert(0, Check(
+        f"annealed response at h={h} vs G_e", "the Boltzmann theory gives an elastic-like response "
+        "at h >> lambda", "close to G_e", f"L1 to G_e {ann[3]:.3f}+-{ann[4]:.3f}, to Gaussian {ann[5]:.3f}", "",
+        verdict(ann[3] < ann[5] and ann[7]), "closer to G_e than to the Gaussian of the same width, "
+        "and a trustworthy tally", detail, figures=[path], extra={"rows": rows}))
+    for c in checks:
+        c.figures = [path]
+    return checks
