@@ -15,24 +15,24 @@ def _row(res):
 
 def run(quick: bool, out) -> list[Check]:
     n = 24 if quick else 1000
-    variants = [("paper's model: frozen, merging, 2w = 500", "fig4", ()),
-                ("frozen, merging, cutoff 1e-3", "fig4", ("effects.cutoff=1e-3",)),
+    # overrides spelled as in the Figure 4, Figure 5 and response checks, so that the
+    # cached runs are shared
+    variants = [("paper's model: frozen, merging, 2w = 500", "fig4", ("geometry.height=400",), n),
+                ("frozen, merging, cutoff 1e-3", "fig4", ("effects.cutoff=1e-3",), n),
                 ("annealed, 2w = 500", "annealed", ("geometry.height=400", "geometry.width=500",
-                                                   "splitting.law=independent-angles"))]
-    if quick:  # without merging the tree costs ~13 s a sample at h = 400: h = 200 here
+                                                   "splitting.law=independent-angles"), 20 * n)]
+    if quick:
         variants.append(("frozen, no merging, 2w = 500, h = 200", "fig4",
-                         ("effects.merging=false", "geometry.height=200")))
+                         ("effects.merging=false", "geometry.height=200"), 4))
     else:
-        variants += [("frozen, merging, 2w = 2400 (Figure 5's box)", "fig5", ("geometry.height=400",)),
-                     ("frozen, no merging, 2w = 500", "fig4", ("effects.merging=false",)),
-                     ("frozen, merging, 2w = 1000", "fig4", ("geometry.width=1000",)),
-                     ("frozen, merging, cutoff 1e-5", "fig4", ("effects.cutoff=1e-5",)),
-                     ("frozen, merging, periodic sides", "fig4", ("geometry.sides=periodic",))]
+        variants += [("frozen, merging, cutoff 1e-4", "fig4", ("effects.cutoff=1e-4",), n),
+                     ("frozen, merging, 2w = 2400 (Figure 5's box)", "fig5", ("geometry.height=400",), 100),
+                     ("frozen, no merging, 2w = 500", "fig4", ("effects.merging=false", "geometry.height=400"), 200),
+                     ("frozen, merging, 2w = 1000", "fig4", ("geometry.width=1000",), n),
+                     ("frozen, merging, periodic sides", "fig4", ("geometry.sides=periodic",), n)]
     rows = []
-    for label, scene, ov in variants:
-        # the 2400-wide box costs ~80 s a sample at h = 400 (chains are not lost sideways)
-        k = n if scene == "fig4" else (16 if scene == "fig5" else 20 * n)
-        r = simulate(scene, k if "no merging" not in label else (4 if quick else 100), ov)
+    for label, scene, ov, k in variants:
+        r = simulate(scene, k, ov)
         rows.append((label, r.samples) + _row(r))
     m, se = rows[0][2], rows[0][3]
     detail = "; ".join(f"{lab} ({k} samples): {a:.3f}+-{e:.3f} [top n_z sum {t:.3f}, sides |f_x| {s:.3f}, "

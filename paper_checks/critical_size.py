@@ -1,10 +1,10 @@
 """Where the annealed branching becomes supercritical, as a function of width and theta_M."""
 from __future__ import annotations
 
-from numerics.mc.run import run as mc_run
 from numerics.mc.scene import from_dict
 
 from .common import Check, verdict
+from .simulations import run_saved
 
 
 def scene(width, height, theta):
@@ -21,7 +21,7 @@ def run(quick: bool, out) -> list[Check]:
     rows = []
     for theta in ("30deg", "60deg"):
         for w in widths:
-            r = mc_run(scene(w, 100, theta), n, seed=31)
+            r = run_saved(scene(w, 100, theta), n, 31)
             st = r.summary()["bottom_integral_stats"]
             rows.append((theta, w, st["mean"], st["se"], st.get("tail_slope", float("inf")), st["vov"],
                          st["trustworthy"], r.summary()["capped_samples"]))

@@ -11,7 +11,9 @@ from .common import Check, elastic, plt, profile_width, verdict
 from .simulations import simulate
 
 HEIGHTS_QUICK = (50, 100, 200)
-HEIGHTS_FULL = (50, 100, 200, 400, 800)
+#: h = 800 is left out: at f_c = 1e-5 its samples do not settle (12 of 12 at a cap of 3e6
+#: updates, one still unsettled at 1e7), and at 1e-4 they cost ~14 s each
+HEIGHTS_FULL = (50, 100, 200, 400)
 
 
 def widths(quick: bool):

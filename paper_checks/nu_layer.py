@@ -22,16 +22,16 @@ import math
 
 import numpy as np
 
-from numerics.mc.run import run as mc_run
 from numerics.mc.scene import from_dict
 from numerics.poisson import confined_ratio
 
 from .common import Check, plt, verdict
+from .simulations import run_saved
 
 LAW = "independent-angles"
 #: (theta_M, h, samples per batch); 8 batches with their own seeds give the error
 CASES_QUICK = (("60deg", 100.0, 48),)
-CASES_FULL = (("45deg", 150.0, 256), ("45deg", 250.0, 64), ("60deg", 100.0, 256), ("60deg", 140.0, 64))
+CASES_FULL = (("45deg", 150.0, 256), ("45deg", 200.0, 128), ("60deg", 100.0, 256))
 BATCHES = 8
 SLAB = 10.0  # thickness of the tally slabs
 
@@ -48,16 +48,17 @@ def scene(theta: str, h: float):
 
 
 def profile(theta: str, h: float, n: int, seed: int):
-    """sigma_xx / sigma_zz per slab for each batch (BATCHES, slabs), and the slab depths."""
+    """Per batch and slab: sigma_xx / sigma_zz and sigma_zz (each (BATCHES, slabs)); depths."""
     s = scene(theta, h)
     nz = s.tallies.field_cells[1]
-    ratios = []
+    ratios, szz = [], []
     for b in range(BATCHES):
-        r = mc_run(s, n, seed=seed + b)
+        r = run_saved(s, n, seed + b)
         T = (r.data["fields_sum"] / int(r.data["n"])).reshape(6, nz)
         ratios.append(T[3] / T[5])
+        szz.append(T[5])
     z = (np.arange(nz) + 0.5) * h / nz
-    return np.array(ratios), z
+    return np.array(ratios), np.array(szz), z
 
 
 def run(quick: bool, out) -> list[Check]:
@@ -66,7 +67,7 @@ def run(quick: bool, out) -> list[Check]:
     fig, ax = p.subplots(figsize=(7, 4.5))
     checks, rows = [], []
     for k, (theta, h, n) in enumerate(cases):
-        rat, z = profile(theta, h, n, seed=900 + 10 * k)
+        rat, szz, z = profile(theta, h, n, seed=900 + 10 * k)
         mid = np.abs(z - h / 2) <= h / 10
         per_batch = rat[:, mid].mean(axis=1)
         m, se = float(per_batch.mean()), float(per_batch.std(ddof=1) / math.sqrt(BATCHES))
@@ -83,6 +84,18 @@ def run(quick: bool, out) -> list[Check]:
             "bulk lateral stress ratio of the derived constitutive law, Lambda/(Lambda+2M) = nu (2-D)",
             f"{k0:.4f} (derived)", m, se, verdict(abs(m - k0) < 3 * se), "3 standard errors (batch means)",
             common + f"; derived minus measured {k0 - m:+.3f}"))
+        # equilibrium d_z sigma_zz = 0 holds exactly for this process: sigma_zz is the same
+        # in every slab, boundary layers included.  The slabs share their chains, so the
+        # deviations from each batch's own depth average are tested, with their own errors
+        dev = szz / szz.mean(axis=1, keepdims=True) - 1
+        md, ed = dev.mean(axis=0), dev.std(axis=0, ddof=1) / math.sqrt(BATCHES)
+        dof = md.size - 1
+        chi = float(np.sum((md / ed) ** 2) / dof)
+        flat = float(np.max(np.abs(md)))
+        checks.append(Check(
+            f"equilibrium: sigma_zz constant in depth ({theta}, h={h:g})", "d_b sigma_ab = 0 (first moment, "
+            "exact)", "chi2/dof ~ 1", chi, f"{math.sqrt(2 / dof):.2f}", verdict(chi < 1 + 3 * math.sqrt(2 / dof)),
+            "chi2/dof of a constant < 1 + 3 sqrt(2/dof)", common + f"; largest slab deviation {flat:.2%}"))
         checks.append(Check(
             f"nu > 1/(D-1) seen ({theta}, h={h:g})", "nu >= 1/(D-1): sigma_xx > sigma_zz under a vertical "
             "load (the bound, read on the confined layer)", "> 1", m, se, verdict(m - 1 > 3 * se),

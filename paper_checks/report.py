@@ -15,7 +15,7 @@ MODULES = [limits_poisson, moments_sampling, fig3_network, fig4_response, fig5_w
 def run_all(quick: bool, out: Path, progress=print) -> list:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    simulations.QUICK["on"] = quick
+    simulations.STORE["dir"] = out / "runs"
     checks, times = [], {}
     for mod in MODULES:
         t0 = time.perf_counter()
@@ -44,7 +44,7 @@ def write(checks, times, quick, out: Path) -> None:
     lines = [f"# Paper checks ({'quick' if quick else 'full'})", "",
              "Bouchaud, Claudin, Levine, Otto, EPJ E 4, 451 (2001): every figure and numeric claim, "
              "and the theory against simulation. Seeds are recorded in each check."
-             + (" Quick mode: reduced sample counts, frozen scenes at cutoff 1e-4." if quick else ""), "",
+             + (" Quick mode: reduced sample counts." if quick else ""), "",
              f"{sum(c.status == 'PASS' for c in checks)} PASS, {sum(c.status == 'FAIL' for c in checks)} FAIL; "
              f"total {sum(times.values()):.0f} s.", "",
              "| check | claim | paper | measured | error | status | tolerance |", "|---|---|---|---|---|---|---|"]

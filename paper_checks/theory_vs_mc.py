@@ -13,12 +13,12 @@ import math
 
 import numpy as np
 
-from numerics.mc.run import run as mc_run
 from numerics.mc.scene import from_dict
 from numerics.moments import moments
 from numerics.poisson import nu
 
 from .common import Check, verdict
+from .simulations import run_saved
 
 SCENE = {"geometry": {"width": 400.0, "height": 200.0},
          "source": {"kind": "two-chains"},
@@ -41,7 +41,7 @@ def fields(res):
 
 def run(quick: bool, out) -> list[Check]:
     samples = 8192 if quick else 131072
-    r = mc_run(from_dict(SCENE, "fields"), samples, seed=77, workers=2)
+    r = run_saved(from_dict(SCENE, "fields"), samples, seed=77, workers=2)
     T, E = fields(r)
     s = r.scene
     dx, dz = s.geometry.width / 20, s.geometry.height / 10
