@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 
 import mpmath as mp
+import numba
 import numpy as np
 import sympy as sp
 
@@ -93,6 +94,42 @@ class SplitLaw(ABC):
     def diverges_at_half_pi(self, dim: int) -> bool:
         """Whether a0 -> infinity as theta_M -> pi/2."""
 
+    def pool(self, rng: np.random.Generator, n: int, theta_max: float, dim: int) -> np.ndarray:
+        """``n`` independent draws of everything a split needs, shape (n, 8).
+
+        Columns: cos, sin of theta_1 and theta_2; the force weights f_1/f, f_2/f (force
+        balance, from ``theory.kernel``, lambdified in the cosines and sines so that no
+        further trigonometry is needed); the orientation of the split plane: in 2-D the
+        mirror side (+1 or -1, keeping the law isotropic whatever its asymmetry) and 0, in
+        3-D the cosine and sine of a uniform azimuth around the incoming direction.
+        Both Monte Carlo engines draw their splits here, through :func:`child_dirs`.
+        """
+        th1, th2 = self.sample_angles(rng, n, theta_max, dim)
+        out = np.empty((n, 8))
+        out[:, 0], out[:, 1] = np.cos(th1), np.sin(th1)
+        if th2 is th1:
+            out[:, 2], out[:, 3] = out[:, 0], out[:, 1]
+        else:
+            out[:, 2], out[:, 3] = np.cos(th2), np.sin(th2)
+        trig = self._weights_trig
+        if trig is not None:
+            out[:, 4], out[:, 5] = (np.broadcast_to(v, (n,)) for v in trig(*out[:, :4].T))
+        else:
+            out[:, 4:6] = self.weights(th1, th2)
+        if dim == 2:
+            out[:, 6] = np.where(rng.random(n) < 0.5, 1.0, -1.0)
+            out[:, 7] = 0.0
+        else:
+            phi = 2 * np.pi * rng.random(n)
+            out[:, 6], out[:, 7] = np.cos(phi), np.sin(phi)
+        return out
+
+    @cached_property
+    def _weights_trig(self):
+        """The weights as numpy functions of (c1, s1, c2, s2), or None where the split's
+        weights are not rational in them."""
+        return _weights_in_trig(self._split)
+
     def children(self, rng: np.random.Generator, dirs: np.ndarray, theta_max: float,
                  dim: int) -> tuple[np.ndarray, np.ndarray]:
         """Draw the two children of a batch of chains.
@@ -112,28 +149,59 @@ class SplitLaw(ABC):
         child_dirs : array (n, 2, dim)
             Unit directions of the children.
         """
-        n = dirs.shape[0]
-        th1, th2 = self.sample_angles(rng, n, theta_max, dim)
-        w = self.weights(th1, th2)
-        if dim == 2:
-            # a random mirror keeps the law isotropic whatever its asymmetry
-            side = np.where(rng.random(n) < 0.5, 1.0, -1.0)
-            perp = side[:, None] * np.stack([-dirs[:, 1], dirs[:, 0]], axis=1)
-        elif dim == 3:
-            perp = _random_perpendicular(rng, dirs)
-        else:
+        if dim not in (2, 3):
             raise ValueError(f"dim must be 2 or 3 for sampling, got {dim}")
-        c1, s1 = np.cos(th1)[:, None], np.sin(th1)[:, None]
-        c2, s2 = np.cos(th2)[:, None], np.sin(th2)[:, None]
-        out = np.stack([c1 * dirs + s1 * perp, c2 * dirs - s2 * perp], axis=1)
-        return w, out
+        pool = self.pool(rng, dirs.shape[0], theta_max, dim)
+        kids = np.empty((dirs.shape[0], 2, dim))
+        _child_dirs_all(np.ascontiguousarray(dirs, dtype=float), pool, kids)
+        return pool[:, 4:6].copy(), kids
 
 
-def _random_perpendicular(rng, dirs):
-    """Unit vectors uniformly distributed in the plane perpendicular to each dir (3-D)."""
-    v = rng.standard_normal(dirs.shape)
-    v -= np.sum(v * dirs, axis=1, keepdims=True) * dirs
-    return v / np.linalg.norm(v, axis=1, keepdims=True)
+def _weights_in_trig(split):
+    """Lambdify the split's weights in c_i = cos theta_i, s_i = sin theta_i (expand_trig,
+    then substitution); None if an angle is left over."""
+    if hasattr(split, "angles"):
+        a1, a2 = split.angles
+    else:
+        a1 = a2 = kernel.theta
+    c1, s1, c2, s2 = sp.symbols("c1 s1 c2 s2")
+    rep = {sp.sin(a1): s1, sp.cos(a1): c1, sp.sin(a2): s2, sp.cos(a2): c2}
+    ws = [sp.expand_trig(sp.sympify(w)).subs(rep) for w in split.weights]
+    if any(w.free_symbols & {a1, a2} for w in ws):
+        return None
+    return sp.lambdify((c1, s1, c2, s2), ws, "numpy")
+
+
+@numba.njit(cache=True, inline="always")
+def child_dirs(n, pool, i, out):  # pragma: no cover - compiled
+    """The two children's unit directions of incoming direction ``n`` (2 or 3 components)
+    for draw ``i`` of :meth:`SplitLaw.pool`, written to ``out`` (2, dim)."""
+    c1, s1, c2, s2 = pool[i, 0], pool[i, 1], pool[i, 2], pool[i, 3]
+    if n.shape[0] == 2:
+        px, pz = -n[1] * pool[i, 6], n[0] * pool[i, 6]
+        out[0, 0], out[0, 1] = c1 * n[0] + s1 * px, c1 * n[1] + s1 * pz
+        out[1, 0], out[1, 1] = c2 * n[0] - s2 * px, c2 * n[1] - s2 * pz
+        return
+    # an orthonormal basis (e1, e2) of the plane normal to n (Duff et al. 2017, branch-free
+    # but for the sign); a uniform azimuth makes the result independent of that choice
+    nx, ny, nz = n[0], n[1], n[2]
+    sg = 1.0 if nz >= 0 else -1.0
+    a = -1.0 / (sg + nz)
+    b = nx * ny * a
+    cp, sp_ = pool[i, 6], pool[i, 7]
+    px = cp * (1 + sg * nx * nx * a) + sp_ * b
+    py = cp * (sg * b) + sp_ * (sg + ny * ny * a)
+    pz = cp * (-sg * nx) + sp_ * (-ny)
+    out[0, 0], out[0, 1], out[0, 2] = c1 * nx + s1 * px, c1 * ny + s1 * py, c1 * nz + s1 * pz
+    out[1, 0], out[1, 1], out[1, 2] = c2 * nx - s2 * px, c2 * ny - s2 * py, c2 * nz - s2 * pz
+
+
+@numba.njit(cache=True)
+def _child_dirs_all(dirs, pool, out):  # pragma: no cover - compiled
+    kids = np.empty((2, dirs.shape[1]))
+    for i in range(dirs.shape[0]):
+        child_dirs(dirs[i], pool, i, kids)
+        out[i] = kids
 
 
 @dataclass(frozen=True)
@@ -306,10 +374,14 @@ class PlanarLaw(SplitLaw):
     def sample_angles(self, rng, n, theta_max, dim):
         if self.sampler is not None:
             return self.sampler(rng, n, theta_max)
-        if sp.sympify(self.density) != 1:
+        if not self._uniform:
             raise ValueError(f"law {self.name!r} has a non-uniform density and no sampler")
         # (1 - U) in (0, 1]: the corner theta_1 = theta_2 = 0 (0/0 weights) is never drawn
         return theta_max * (1 - rng.random(n)), theta_max * (1 - rng.random(n))
+
+    @cached_property
+    def _uniform(self) -> bool:
+        return sp.sympify(self.density) == 1  # decided once: the engines sample every step
 
     def weights(self, th1, th2):
         return np.stack([self._w1(th1, th2), self._w2(th1, th2)], axis=1)

@@ -43,25 +43,28 @@ def mc_bench(quick: bool = False) -> dict:
     sf.tallies.fields = True
     t3, r3 = _timed(sf, 4096, chunk=4096)
     out["annealed_fields_collisions_per_s"] = float(r3.data["events"].sum() / t3)
-    # frozen with merging: cost against h, and with / without merging
+    # frozen with merging (Figure 4's scene, f_c = 1e-5): cost against h, and each effect
     hs = (50, 100, 200) if quick else (50, 100, 200, 400)
     per = {}
     for h in hs:
         sc = load("fig4", [f"geometry.height={h}"])
-        k = 4 if h >= 400 else 8
+        run(sc, 1, seed=0)  # load the compiled network once
+        k = 16 if h >= 400 else 32
         t, r = _timed(sc, k, repeats=1)
         per[h] = t / k
     out["frozen_seconds_per_sample_by_h"] = per
     hh = np.array(list(per)), np.array(list(per.values()))
     out["frozen_cost_exponent_in_h"] = float(np.polyfit(np.log(hh[0]), np.log(hh[1]), 1)[0])
-    sc = load("fig4", ["geometry.height=200", "effects.merging=false"])
-    t, _ = _timed(sc, 8, repeats=1)
-    out["frozen_h200_no_merging_seconds_per_sample"] = t / 8
+    for label, extra in (("no_merging", ["effects.merging=false"]), ("cutoff_1e-4", ["effects.cutoff=1e-4"]),
+                         ("fields", ["tallies.fields=true"])):
+        t, _ = _timed(load("fig4", ["geometry.height=200"] + extra), 16, repeats=1)
+        out[f"frozen_h200_{label}_seconds_per_sample"] = t / 16
+    out["frozen_h200_seconds_per_sample"] = per[200]
     if not quick:
-        sc = load("fig4")
-        t, r = _timed(sc, 16, workers=2, repeats=1)
-        out["fig4_h400_seconds_per_sample_2_workers"] = t / 16
-        out["fig4_1000_samples_estimate_minutes"] = t / 16 * 1000 / 60
+        # the paper's Figure 4 workload itself: h = 400, 1000 samples, 2 workers
+        t, r = _timed(load("fig4"), 1000, workers=2, repeats=1)
+        out["fig4_h400_1000_samples_2_workers_seconds"] = t
+        out["fig4_h400_unsettled_of_1000"] = int(np.sum(r.data["unsettled"]))
     out["max_rss_MB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     out["max_rss_children_MB"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     return out

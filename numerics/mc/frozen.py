@@ -216,11 +216,11 @@ class Network:
         self.m = m
         self.src = m  # node index of the source
         self.grid = Grid(defects, self.a, self.box.half_width, self.box.height)
-        th1, th2 = scene.law.sample_angles(rng, m, scene.theta_max, 2)
-        self.th1, self.th2 = th1, th2
-        self.w = np.ascontiguousarray(scene.law.weights(th1, th2), dtype=float)
-        self.side = np.where(rng.random(m) < 0.5, 1.0, -1.0)
-        self.trig = np.ascontiguousarray(np.stack([np.cos(th1), np.sin(th1), np.cos(th2), np.sin(th2)], axis=1))
+        # the defect's frozen split: cos, sin of its two angles, force weights, mirror side
+        pool = scene.law.pool(rng, m, scene.theta_max, 2)
+        self.trig = np.ascontiguousarray(pool[:, :4])
+        self.w = np.ascontiguousarray(pool[:, 4:6])
+        self.side = np.ascontiguousarray(pool[:, 6])
         self.fc = scene.effects.cutoff if scene.effects.small_forces == "cutoff" else 0.0
         self.merging = scene.effects.merging
         self.source = source_rows(scene, rng)

@@ -1,4 +1,4 @@
-"""The box and the source: walls, distances to walls, periodic sides, initial chains.
+"""The box and the source: its size, walls and sides, and the initial chains.
 
 Coordinates: x (and y in 3-D) horizontal in [-w, w], z the depth in [0, h] pointing
 down; the source sits at the top centre.  Walls: 0 top, 1 bottom, then the sides
@@ -30,29 +30,6 @@ class Box:
     @property
     def n_walls(self) -> int:
         return 2 * self.dim
-
-    def distance_to_wall(self, pos: np.ndarray, dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Distance along ``dirs`` to the first absorbing wall, and which wall."""
-        n = pos.shape[0]
-        t = np.full((n, self.n_walls), np.inf)
-        z, nz = pos[:, -1], dirs[:, -1]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t[:, 0] = np.where(nz < 0, -z / nz, np.inf)
-            t[:, 1] = np.where(nz > 0, (self.height - z) / nz, np.inf)
-            if not self.periodic:
-                for k in range(self.dim - 1):
-                    x, nx = pos[:, k], dirs[:, k]
-                    t[:, 2 + 2 * k] = np.where(nx < 0, (-self.half_width - x) / nx, np.inf)
-                    t[:, 3 + 2 * k] = np.where(nx > 0, (self.half_width - x) / nx, np.inf)
-        wall = np.argmin(t, axis=1)
-        return np.maximum(t[np.arange(n), wall], 0.0), wall
-
-    def wrap(self, pos: np.ndarray) -> np.ndarray:
-        """Periodic sides: bring x (and y) back into [-w, w)."""
-        if self.periodic:
-            w = self.half_width
-            pos[:, :-1] = (pos[:, :-1] + w) % (2 * w) - w
-        return pos
 
 
 def source_chains(s: Scene, rng: np.random.Generator, n_samples: int):

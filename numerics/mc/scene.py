@@ -184,6 +184,9 @@ def validate(s: Scene) -> None:
         _fail("effects.roulette_survival", e.roulette_survival, "in (0, 1]")
     if e.branching not in ("full", "sample"):
         _fail("effects.branching", e.branching, "'full' or 'sample'")
+    if e.small_forces == "roulette" and m.kind == "frozen":
+        _fail("effects.small_forces", "roulette", "'cutoff' or 'none' for a frozen medium (its network is "
+              "rebuilt after every merge, and a rebuilt branch cannot replay its roulette draws)")
     if e.branching == "sample" and m.kind == "frozen":
         _fail("effects.branching", "sample", "'full' for a frozen medium (its network keeps every child)")
     if not isinstance(e.max_events, int) or not 100 <= e.max_events <= 20_000_000:

@@ -162,7 +162,8 @@ def statistics(x: np.ndarray, seconds: float | None = None, cumulative_points: i
     res["r_history"] = [float(r) for r in Rs]
     half = marks >= n / 2
     if seconds:
-        fom = 1.0 / (Rs ** 2 * (seconds * marks / n))
+        with np.errstate(divide="ignore"):  # R = 0 when every sample scores the same
+            fom = 1.0 / (Rs ** 2 * (seconds * marks / n))
         res["fom"] = float(fom[-1])
         res["fom_drift"] = float(np.std(fom[half]) / np.mean(fom[half])) if np.sum(half) > 1 else 0.0
     # R should fall roughly like N^-1/2 over the second half

@@ -38,6 +38,7 @@ def frozen(h=60.0, **effects):
     ({"splitting": {"law": "nope"}}, "law"),
     ({"effects": {"branching": "sample"}}, "effects.branching"),
     ({"source": {"kind": "uniform", "spacing": 5000.0}}, "source.spacing"),
+    ({"effects": {"small_forces": "roulette"}}, "effects.small_forces"),
     ({"geometry": {"dim": 3}, "medium": {"kind": "annealed"}, "effects": {"merging": False},
       "tallies": {"fields": True}}, "tallies.fields"),
 ])
