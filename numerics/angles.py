@@ -7,6 +7,8 @@ exact binary numbers they are.
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import math
 from dataclasses import dataclass
 
@@ -53,7 +55,8 @@ class Angle:
 
 
 def parse_angle(value, name: str = "theta_max", lo=0, hi=_HALF_PI) -> Angle:
-    """Read an angle and check ``lo <= angle <= hi`` (radians).
+    """Read an angle (strings and numbers are parsed once: SymPy's checks cost ~1 ms,
+    and every Monte Carlo chunk re-reads its scene's angles) and check ``lo <= angle <= hi`` (radians).
 
     Parameters
     ----------
@@ -69,6 +72,17 @@ def parse_angle(value, name: str = "theta_max", lo=0, hi=_HALF_PI) -> Angle:
     ValueError
         Unparsable, NaN, infinite or out of range, with the name, value and range.
     """
+    if isinstance(value, (str, int, float)) and not isinstance(value, bool):
+        return _parse_cached(value, type(value).__name__, name, lo, hi)
+    return _parse(value, name, lo, hi)
+
+
+@lru_cache(maxsize=4096)
+def _parse_cached(value, _type: str, name, lo, hi) -> Angle:
+    return _parse(value, name, lo, hi)  # the type is in the key: 1 and 1.0 print differently
+
+
+def _parse(value, name, lo, hi) -> Angle:
     if isinstance(value, Angle):
         ang = value
     else:

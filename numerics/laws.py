@@ -95,9 +95,9 @@ class SplitLaw(ABC):
         """Whether a0 -> infinity as theta_M -> pi/2."""
 
     def pool(self, rng: np.random.Generator, n: int, theta_max: float, dim: int) -> np.ndarray:
-        """``n`` independent draws of everything a split needs, shape (n, 8).
+        """``n`` independent draws of everything a split needs, shape (8, n).
 
-        Columns: cos, sin of theta_1 and theta_2; the force weights f_1/f, f_2/f (force
+        Rows: cos, sin of theta_1 and theta_2; the force weights f_1/f, f_2/f (force
         balance, from ``theory.kernel``, lambdified in the cosines and sines so that no
         further trigonometry is needed); the orientation of the split plane: in 2-D the
         mirror side (+1 or -1, keeping the law isotropic whatever its asymmetry) and 0, in
@@ -105,23 +105,22 @@ class SplitLaw(ABC):
         Both Monte Carlo engines draw their splits here, through :func:`child_dirs`.
         """
         th1, th2 = self.sample_angles(rng, n, theta_max, dim)
-        out = np.empty((n, 8))
-        out[:, 0], out[:, 1] = np.cos(th1), np.sin(th1)
+        out = np.empty((8, n))  # one contiguous row per column, written in place
+        _cos_sin(th1, out[0], out[1])
         if th2 is th1:
-            out[:, 2], out[:, 3] = out[:, 0], out[:, 1]
+            out[2], out[3] = out[0], out[1]
         else:
-            out[:, 2], out[:, 3] = np.cos(th2), np.sin(th2)
+            _cos_sin(th2, out[2], out[3])
         trig = self._weights_trig
         if trig is not None:
-            out[:, 4], out[:, 5] = (np.broadcast_to(v, (n,)) for v in trig(*out[:, :4].T))
+            out[4], out[5] = trig(out[0], out[1], out[2], out[3])
         else:
-            out[:, 4:6] = self.weights(th1, th2)
+            out[4:6] = self.weights(th1, th2).T
         if dim == 2:
-            out[:, 6] = np.where(rng.random(n) < 0.5, 1.0, -1.0)
-            out[:, 7] = 0.0
+            np.copysign(1.0, 0.5 - rng.random(n), out=out[6])  # +1 where U < 0.5
+            out[7] = 0.0
         else:
-            phi = 2 * np.pi * rng.random(n)
-            out[:, 6], out[:, 7] = np.cos(phi), np.sin(phi)
+            _cos_sin(np.pi * (2 * rng.random(n) - 1), out[6], out[7])
         return out
 
     @cached_property
@@ -154,7 +153,22 @@ class SplitLaw(ABC):
         pool = self.pool(rng, dirs.shape[0], theta_max, dim)
         kids = np.empty((dirs.shape[0], 2, dim))
         _child_dirs_all(np.ascontiguousarray(dirs, dtype=float), pool, kids)
-        return pool[:, 4:6].copy(), kids
+        return pool[4:6].T.copy(), kids
+
+
+def _cos_sin(theta: np.ndarray, c: np.ndarray, s: np.ndarray) -> None:
+    """cos and sin of angles in [-pi, pi] into ``c``, ``s``, from t = tan(theta/2):
+    (1-t^2)/(1+t^2) and 2t/(1+t^2).  numpy's tan is vectorized and several times cheaper
+    than its sin and cos; the absolute error is within 2.3e-16 of theirs."""
+    t = np.multiply(theta, 0.5)
+    np.tan(t, out=t)
+    np.multiply(t, t, out=c)          # c = t^2 for now
+    d = np.add(c, 1.0)
+    np.reciprocal(d, out=d)
+    np.multiply(t, d, out=s)
+    s *= 2.0
+    np.subtract(1.0, c, out=c)
+    c *= d
 
 
 def _weights_in_trig(split):
@@ -173,35 +187,38 @@ def _weights_in_trig(split):
 
 
 @numba.njit(cache=True, inline="always")
-def child_dirs(n, pool, i, out):  # pragma: no cover - compiled
-    """The two children's unit directions of incoming direction ``n`` (2 or 3 components)
-    for draw ``i`` of :meth:`SplitLaw.pool`, written to ``out`` (2, dim)."""
-    c1, s1, c2, s2 = pool[i, 0], pool[i, 1], pool[i, 2], pool[i, 3]
-    if n.shape[0] == 2:
-        px, pz = -n[1] * pool[i, 6], n[0] * pool[i, 6]
-        out[0, 0], out[0, 1] = c1 * n[0] + s1 * px, c1 * n[1] + s1 * pz
-        out[1, 0], out[1, 1] = c2 * n[0] - s2 * px, c2 * n[1] - s2 * pz
-        return
-    # an orthonormal basis (e1, e2) of the plane normal to n (Duff et al. 2017, branch-free
-    # but for the sign); a uniform azimuth makes the result independent of that choice
-    nx, ny, nz = n[0], n[1], n[2]
-    sg = 1.0 if nz >= 0 else -1.0
-    a = -1.0 / (sg + nz)
-    b = nx * ny * a
-    cp, sp_ = pool[i, 6], pool[i, 7]
-    px = cp * (1 + sg * nx * nx * a) + sp_ * b
-    py = cp * (sg * b) + sp_ * (sg + ny * ny * a)
-    pz = cp * (-sg * nx) + sp_ * (-ny)
-    out[0, 0], out[0, 1], out[0, 2] = c1 * nx + s1 * px, c1 * ny + s1 * py, c1 * nz + s1 * pz
-    out[1, 0], out[1, 1], out[1, 2] = c2 * nx - s2 * px, c2 * ny - s2 * py, c2 * nz - s2 * pz
+def child_dirs(nx, ny, nz, pool, i, planar):  # pragma: no cover - compiled
+    """The two children's unit directions (ax, ay, az, bx, by, bz) of the incoming unit
+    direction (nx, ny, nz) for draw ``i`` of :meth:`SplitLaw.pool`.  ``planar``: the
+    2-D case, directions in the x-z plane (ny = 0), the split mirrored by pool[6, i]."""
+    c1, s1, c2, s2 = pool[0, i], pool[1, i], pool[2, i], pool[3, i]
+    if planar:
+        px, py, pz = -nz * pool[6, i], 0.0, nx * pool[6, i]
+    else:
+        # an orthonormal basis (e1, e2) of the plane normal to n (Duff et al. 2017); a
+        # uniform azimuth makes the result independent of that choice
+        sg = 1.0 if nz >= 0 else -1.0
+        a = -1.0 / (sg + nz)
+        b = nx * ny * a
+        cp, sp_ = pool[6, i], pool[7, i]
+        px = cp * (1 + sg * nx * nx * a) + sp_ * b
+        py = cp * (sg * b) + sp_ * (sg + ny * ny * a)
+        pz = cp * (-sg * nx) + sp_ * (-ny)
+    return (c1 * nx + s1 * px, c1 * ny + s1 * py, c1 * nz + s1 * pz,
+            c2 * nx - s2 * px, c2 * ny - s2 * py, c2 * nz - s2 * pz)
 
 
 @numba.njit(cache=True)
 def _child_dirs_all(dirs, pool, out):  # pragma: no cover - compiled
-    kids = np.empty((2, dirs.shape[1]))
+    planar = dirs.shape[1] == 2
     for i in range(dirs.shape[0]):
-        child_dirs(dirs[i], pool, i, kids)
-        out[i] = kids
+        if planar:
+            ax, ay, az, bx, by, bz = child_dirs(dirs[i, 0], 0.0, dirs[i, 1], pool, i, True)
+            out[i, 0, 0], out[i, 0, 1], out[i, 1, 0], out[i, 1, 1] = ax, az, bx, bz
+        else:
+            ax, ay, az, bx, by, bz = child_dirs(dirs[i, 0], dirs[i, 1], dirs[i, 2], pool, i, False)
+            out[i, 0, 0], out[i, 0, 1], out[i, 0, 2] = ax, ay, az
+            out[i, 1, 0], out[i, 1, 1], out[i, 1, 2] = bx, by, bz
 
 
 @dataclass(frozen=True)

@@ -35,13 +35,13 @@ def mc_bench(quick: bool = False) -> dict:
     run(s, 1024, seed=0)
     t, r = _timed(s, n, chunk=n)
     out["annealed_sample_collisions_per_s"] = float(r.data["events"].sum() / t)
-    t, r = _timed(_annealed(branching="full", small_forces="cutoff", cutoff=1e-3), 4096, chunk=4096)
+    t, r = _timed(_annealed(branching="full", small_forces="cutoff", cutoff=1e-3), 4096)
     out["annealed_full_cutoff_collisions_per_s"] = float(r.data["events"].sum() / t)
-    t2, r2 = _timed(_annealed(branching="full", small_forces="roulette", cutoff=1e-3), 4096, chunk=4096)
+    t2, r2 = _timed(_annealed(branching="full", small_forces="roulette", cutoff=1e-3), 4096)
     out["annealed_full_roulette_collisions_per_s"] = float(r2.data["events"].sum() / t2)
     sf = _annealed(branching="full", small_forces="cutoff", cutoff=1e-3)
     sf.tallies.fields = True
-    t3, r3 = _timed(sf, 4096, chunk=4096)
+    t3, r3 = _timed(sf, 4096)
     out["annealed_fields_collisions_per_s"] = float(r3.data["events"].sum() / t3)
     # frozen with merging (Figure 4's scene, f_c = 1e-5): cost against h, and each effect
     hs = (50, 100, 200) if quick else (50, 100, 200, 400)

@@ -218,9 +218,9 @@ class Network:
         self.grid = Grid(defects, self.a, self.box.half_width, self.box.height)
         # the defect's frozen split: cos, sin of its two angles, force weights, mirror side
         pool = scene.law.pool(rng, m, scene.theta_max, 2)
-        self.trig = np.ascontiguousarray(pool[:, :4])
-        self.w = np.ascontiguousarray(pool[:, 4:6])
-        self.side = np.ascontiguousarray(pool[:, 6])
+        self.trig = np.ascontiguousarray(pool[:4].T)
+        self.w = np.ascontiguousarray(pool[4:6].T)
+        self.side = np.ascontiguousarray(pool[6])
         self.fc = scene.effects.cutoff if scene.effects.small_forces == "cutoff" else 0.0
         self.merging = scene.effects.merging
         self.source = source_rows(scene, rng)
@@ -475,9 +475,12 @@ def _is_ancestor(j, node, m, ci, in_next, in_head, out_head, rank, seen, stack, 
     return False
 
 
-def simulate_chunk(scene: Scene, rng: np.random.Generator, n_samples: int) -> dict:
-    """``n_samples`` frozen samples, one after the other, from one random stream."""
-    tally = ChunkTally(scene, n_samples)
+UNIT = 1  # samples per random stream: each sample has its own (see run.py)
+
+
+def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
+    """``n_samples`` frozen samples, one after the other, sample k from ``rngs[k]``."""
+    tally = ChunkTally(scene, n_samples, UNIT)
     box = Box.from_scene(scene)
     unsettled = np.zeros(n_samples, bool)
     retried = np.zeros(n_samples, np.int64)
@@ -485,6 +488,7 @@ def simulate_chunk(scene: Scene, rng: np.random.Generator, n_samples: int) -> di
     delta_bottom = np.zeros(n_samples)
     extra = {}
     for k in range(n_samples):
+        rng = rngs[k]
         defects = place_defects(rng, box.half_width, box.height, scene.medium.defect_density,
                                 scene.medium.defect_radius)
         net = Network(scene, rng, defects)

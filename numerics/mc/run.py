@@ -1,9 +1,10 @@
 """Runs: chunks, seeds, executors, checkpoints and resume; the engines hold no I/O.
 
-Randomness is fixed per *chunk* of samples: chunk ``i`` draws from
-``SeedSequence(seed).spawn(...)[i]``, whatever the number of workers or the checkpoint
-batch size, and chunk results are reduced in chunk order; so the same seed gives the
-same numbers bit for bit.  Each finished chunk is written at once (atomically), and
+Randomness is fixed per *unit* of samples, not per chunk: unit ``j`` (one sample of a
+frozen medium, ``annealed.UNIT`` = 1024 samples of an annealed one) draws from
+``SeedSequence(seed, spawn_key=(j,))``; a chunk (the unit of work and of checkpoints)
+is a whole number of units, and chunk results are reduced in order.  So the same seed
+gives the same numbers bit for bit whatever the number of workers and the chunk size.  Each finished chunk is written at once (atomically), and
 ``resume`` runs only the chunks that are missing.
 """
 from __future__ import annotations
@@ -25,24 +26,27 @@ from . import annealed
 from .scene import Scene, from_dict
 from .tallies import bottom_profile, combine, statistics
 
-#: samples per chunk (the unit of randomness), by medium; the annealed engine advances a
-#: whole chunk per numpy step, so large chunks are what make it fast
-DEFAULT_CHUNK = {"annealed": 4096, "frozen": 4}
+#: samples per chunk (the unit of work and of checkpoints), by medium
+DEFAULT_CHUNK = {"annealed": 16384, "frozen": 4}
 
 
 def engine(scene: Scene):
+    """The engine module of the scene's medium (``simulate_chunk`` and ``UNIT``)."""
     if scene.medium.kind == "annealed":
-        return annealed.simulate_chunk
+        return annealed
     from . import frozen
-    return frozen.simulate_chunk
+    return frozen
 
 
-def _chunk_task(scene_dict: dict, entropy: int, index: int, n: int) -> tuple[int, dict, float]:
-    """One chunk in a worker process (top level, so it pickles)."""
+def _chunk_task(scene_dict: dict, entropy: int, index: int, n: int, chunk: int) -> tuple[int, dict, float]:
+    """Chunk ``index`` (samples index*chunk ...) in a worker process (top level, so it pickles)."""
     scene = from_dict(scene_dict, scene_dict.get("name", "scene"))
-    ss = np.random.SeedSequence(entropy, spawn_key=(index,))
+    eng = engine(scene)
+    first = index * chunk // eng.UNIT
+    rngs = [np.random.Generator(np.random.PCG64(np.random.SeedSequence(entropy, spawn_key=(j,))))
+            for j in range(first, first + math.ceil(n / eng.UNIT))]
     t0 = time.perf_counter()
-    res = engine(scene)(scene, np.random.Generator(np.random.PCG64(ss)), n)
+    res = eng.simulate_chunk(scene, rngs, n)
     return index, res, time.perf_counter() - t0
 
 
@@ -124,8 +128,10 @@ def run(scene: Scene, samples: int, seed: int | None = None, workers: int = 1,
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
     chunk = chunk or DEFAULT_CHUNK[scene.medium.kind]
-    if not isinstance(chunk, int) or chunk < 1:
-        raise ValueError(f"chunk must be an integer >= 1, got {chunk!r}")
+    unit = engine(scene).UNIT
+    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1 or chunk % unit:
+        raise ValueError(f"chunk must be a positive multiple of {unit} (samples per random stream "
+                         f"of a {scene.medium.kind} medium), got {chunk!r}")
     n_chunks = math.ceil(samples / chunk)
     sizes = [min(chunk, samples - i * chunk) for i in range(n_chunks)]
     sdict = scene.to_dict()
@@ -146,7 +152,7 @@ def run(scene: Scene, samples: int, seed: int | None = None, workers: int = 1,
                     with np.load(f) as z:
                         done[i] = {k: z[k] for k in z.files if k != "_seconds"}
                         times[i] = float(z["_seconds"])
-                        if int(done[i]["n"]) != sizes[i]:
+                        if int(np.sum(done[i]["n"])) != sizes[i]:
                             del done[i], times[i]
         else:
             for f in (outdir / "chunks").glob("chunk_*.npz"):
@@ -170,12 +176,12 @@ def run(scene: Scene, samples: int, seed: int | None = None, workers: int = 1,
 
     if executor is None and workers == 1:
         for i in todo:
-            finish(*_chunk_task(sdict, seed, i, sizes[i]))
+            finish(*_chunk_task(sdict, seed, i, sizes[i], chunk))
     else:
         own = executor is None
         ex = executor or ProcessPoolExecutor(max_workers=workers)
         try:
-            futs = [ex.submit(_chunk_task, sdict, seed, i, sizes[i]) for i in todo]
+            futs = [ex.submit(_chunk_task, sdict, seed, i, sizes[i], chunk) for i in todo]
             for fu in as_completed(futs):
                 finish(*fu.result())
         finally:

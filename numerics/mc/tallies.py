@@ -20,8 +20,8 @@ from .scene import Scene
 class ChunkTally:
     """Accumulates what one chunk of samples scores (only the tallies asked for)."""
 
-    def __init__(self, scene: Scene, n: int):
-        self.scene, self.n = scene, n
+    def __init__(self, scene: Scene, n: int, unit: int = 1):
+        self.scene, self.n, self.unit = scene, n, unit
         self.box = Box.from_scene(scene)
         d, W = self.box.dim, self.box.n_walls
         self.bins = scene.tallies.bottom_bins
@@ -90,7 +90,6 @@ class ChunkTally:
                     - self.vec["roulette"] - self.vec["capped"])
         norm = np.linalg.norm(self.vec["applied"], axis=1)
         out = {
-            "n": np.array(self.n),
             "applied": self.vec["applied"], "walls": self.walls,
             "dropped": self.vec["dropped"], "roulette": self.vec["roulette"],
             "capped_force": self.vec["capped"], "capped": self.capped_flag,
@@ -98,30 +97,39 @@ class ChunkTally:
             "ledger_residual": np.linalg.norm(residual, axis=1) / np.where(norm > 0, norm, 1.0),
             "ledger_residual_vec": residual,
         }
+        # sums over samples are kept per unit of randomness (partials in a leading axis) and
+        # added up only by combine(), in unit order: so they do not depend on the chunks
+        out["n"] = np.array([min(self.unit, self.n - a) for a in range(0, self.n, self.unit)])
         if self.bottom is not None:
             out["bottom_integral"] = self.bottom.sum(axis=1)
-            out["bottom_sum"] = self.bottom.sum(axis=0)
-            out["bottom_sumsq"] = (self.bottom ** 2).sum(axis=0)
+            out["bottom_sum"] = self._partials(self.bottom)
+            out["bottom_sumsq"] = self._partials(self.bottom ** 2)
             if self.scene.tallies.bottom_samples:
                 out["bottom_samples"] = self.bottom
         if self.fields_on:
-            out["fields_sum"] = self.fields.sum(axis=0)
-            out["fields_sumsq"] = (self.fields ** 2).sum(axis=0)
+            out["fields_sum"] = self._partials(self.fields)
+            out["fields_sumsq"] = self._partials(self.fields ** 2)
         return out
+
+    def _partials(self, a: np.ndarray) -> np.ndarray:
+        return np.stack([a[i:i + self.unit].sum(axis=0) for i in range(0, self.n, self.unit)])
 
 
 SUMMED = ("bottom_sum", "bottom_sumsq", "fields_sum", "fields_sumsq", "n")
 
 
 def combine(chunks: list[dict]) -> dict:
-    """Chunks in chunk order: per-sample arrays concatenated, sums added in order."""
+    """Chunks in chunk order: per-sample arrays concatenated; sums added one unit of
+    randomness after the other (each chunk holds its units' partial sums), so the result
+    does not depend on how units were grouped into chunks."""
     out: dict = {}
     for key in chunks[0]:
         vals = [c[key] for c in chunks]
         if key in SUMMED:
-            acc = np.zeros_like(np.asarray(vals[0], dtype=float))
-            for v in vals:  # sequential, so the result does not depend on grouping
-                acc = acc + v
+            acc = np.zeros_like(np.asarray(vals[0][0], dtype=float))
+            for v in vals:
+                for part in v:
+                    acc = acc + part
             out[key] = acc
         else:
             out[key] = np.concatenate([np.atleast_1d(v) for v in vals], axis=0)
