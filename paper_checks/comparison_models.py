@@ -4,6 +4,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy import special
+
+from numerics.mc.tallies import bottom_profile
 
 from .common import Check, elastic, plt, profile_width, verdict
 from .fig5_width import widths
@@ -13,17 +16,67 @@ def model_widths(hs: np.ndarray, w0: float, h0: float, c0: float) -> dict[str, n
     """rms widths on |x| < 3h of each model, anchored at the smallest simulated h.
 
     hyperbolic: two peaks at +-c0 h (width c0 h); diffusive (q-model): sqrt(2 Dd h), Dd
-    fitted at h0; telegraph: sigma^2 = 2 Dd (h - tau (1 - exp(-h/tau))) with ballistic
-    speed c0 (tau = 2 Dd / c0^2), crossing from c0 h to sqrt(2 Dd h); elastic: G_e on the
-    same window.
+    fitted at h0; telegraph (a persistent random walk of speed c0 in x as h grows, the
+    Goldstein-Kac process): sigma^2 = 2 Dd (h - tau (1 - exp(-h/tau))) with tau = Dd / c0^2,
+    crossing from c0 h to sqrt(2 Dd h); elastic: G_e on the same window.
     """
     x = np.linspace(-3, 3, 6001)
     el = profile_width(x, elastic(x, 1.0))
     Dd = w0 ** 2 / (2 * h0)
-    tau = 2 * Dd / c0 ** 2
+    tau = Dd / c0 ** 2
     return {"hyperbolic": c0 * hs, "diffusive": np.sqrt(2 * Dd * hs),
             "telegraph": np.sqrt(2 * Dd * (hs - tau * (1 - np.exp(-hs / tau)))),
             "elastic": el * hs}
+
+
+def telegraph(x: np.ndarray, h: float, c0: float, Dd: float) -> np.ndarray:
+    """Goldstein-Kac density at depth h (speed c0, diffusion constant Dd = c0^2 tau): the
+    continuous part for |x| < c0 h; the two fronts at +-c0 h, of weight exp(-a h)/2 each
+    (a = 1/(2 tau)), are put in the bins that hold them."""
+    a = c0 ** 2 / (2 * Dd)
+    xi = np.sqrt(np.clip(h * h - (x / c0) ** 2, 0, None))
+    inside = np.abs(x) < c0 * h
+    # exp(-a h) I_k(a xi) = i_ke(a xi) exp(a (xi - h)), without overflow
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cont = a / (2 * c0) * np.exp(a * (xi - h)) * (special.i0e(a * xi)
+                                                      + np.where(xi > 0, h * special.i1e(a * xi) / xi, a * h / 2))
+    g = np.where(inside, cont, 0.0)
+    dx = x[1] - x[0]
+    for sgn in (-1, 1):
+        g[np.argmin(np.abs(x - sgn * c0 * h))] += 0.5 * math.exp(-a * h) / dx
+    return g
+
+
+def profiles(rows, c0: float, Dd: float, path) -> None:
+    """Normalized bottom profiles at each h, simulation against the four models."""
+    p = plt()
+    fig, axes = p.subplots(1, len(rows), figsize=(3.6 * len(rows), 3.6), squeeze=False, sharey=True)
+    for ax, (h, _, _, r) in zip(axes[0], rows):
+        prof = bottom_profile(r.data, r.scene)
+        x, g = prof["x"], prof["G"]
+        win = np.abs(x) <= 3 * h
+        xw, dx = x[win], x[1] - x[0]
+
+        def norm(v):
+            return v / (v.sum() * dx) * h
+
+        sd = math.sqrt(2 * Dd * h)
+        hyp = np.exp(-(np.abs(xw) - c0 * h) ** 2 / (2 * dx * dx))  # two peaks, one bin wide
+        ax.plot(xw / h, norm(g[win]), "k.", ms=3, label="simulation")
+        ax.plot(xw / h, norm(hyp), "-", lw=0.8, label="hyperbolic")
+        ax.plot(xw / h, norm(np.exp(-xw ** 2 / (2 * sd * sd))), "-", label="diffusive")
+        ax.plot(xw / h, norm(telegraph(xw, h, c0, Dd)), "-", label="telegraph")
+        ax.plot(xw / h, norm(elastic(xw, h)), "--", label="elastic")
+        ax.set_title(f"h = {h}")
+        ax.set_xlabel("x / h")
+        ax.set_ylim(0, 1.6)
+    axes[0][0].set_ylabel("h G (unit area on |x| < 3h)")
+    axes[0][-1].legend(fontsize=7)
+    fig.suptitle("Bottom response against the comparison models (2w = 2400; diffusion constant fitted "
+                 "at the smallest h)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    p.close(fig)
 
 
 def run(quick: bool, out) -> list[Check]:
@@ -51,6 +104,8 @@ def run(quick: bool, out) -> list[Check]:
     path = out / "comparison_models.png"
     fig.savefig(path, dpi=150)
     p.close(fig)
+    path2 = out / "comparison_profiles.png"
+    profiles(rows, c0, ws[0] ** 2 / (2 * hs[0]), path2)
     sim_slope = np.polyfit(np.log(hs), np.log(ws), 1)[0]
     chi = {k: float(np.sum(((ws - v) / es) ** 2) / len(hs)) for k, v in mods.items()}
     best = min(chi, key=chi.get)
@@ -58,4 +113,4 @@ def run(quick: bool, out) -> list[Check]:
                   "(sqrt h) description", "slope 1, not 1/2", float(sim_slope), "",
                   verdict(abs(sim_slope - 1) < abs(sim_slope - 0.5)), "closer to 1 than to 1/2",
                   "chi^2 per point: " + ", ".join(f"{k} {v:.1f}" for k, v in chi.items()) + f"; best {best}",
-                  figures=[path], extra={"model_slopes": slopes})]
+                  figures=[path, path2], extra={"model_slopes": slopes})]
