@@ -17,6 +17,18 @@ from .geometry import Box
 from .scene import Scene
 
 
+def _add_at(target: np.ndarray, rows: np.ndarray, cols: np.ndarray | None, values: np.ndarray) -> None:
+    """``target[rows, cols] += values`` with repeated indices, by bincount over the rows
+    actually hit (np.add.at does the same about ten times slower)."""
+    if rows.size == 0:
+        return
+    lo, hi = int(rows.min()), int(rows.max()) + 1
+    block = target[lo:hi]
+    width = int(np.prod(block.shape[1:]))
+    flat = (rows - lo) * width + (cols if cols is not None else 0)
+    block += np.bincount(flat, weights=values, minlength=block.size).reshape(block.shape)
+
+
 class ChunkTally:
     """Accumulates what one chunk of samples scores (only the tallies asked for)."""
 
@@ -37,10 +49,17 @@ class ChunkTally:
 
     # scoring -------------------------------------------------------------------
     def applied(self, sid, fn):
-        np.add.at(self.vec["applied"], sid, fn)
+        self._vec("applied", sid, fn)
+
+    def _vec(self, key, sid, fn):
+        d = fn.shape[1]
+        for j in range(d):
+            _add_at(self.vec[key], sid, np.full(sid.size, j), fn[:, j])
 
     def absorbed(self, sid, wall, end, dirs, f):
-        np.add.at(self.walls, (sid, wall), f[:, None] * dirs)
+        d = self.box.dim
+        for j in range(d):
+            _add_at(self.walls, sid, wall * d + j, f * dirs[:, j])
         if self.bottom is None:
             return
         b = wall == 1
@@ -53,18 +72,10 @@ class ChunkTally:
             coord = coord[coord < 1]
         k = np.clip((coord * self.bins).astype(np.intp), 0, self.bins - 1)
         # vertical stress: a chain crossing the line scores f |n_z| (compression positive)
-        np.add.at(self.bottom, (sid[b], k), f[b] * np.abs(dirs[b, -1]))
+        _add_at(self.bottom, sid[b], k, f[b] * np.abs(dirs[b, -1]))
 
     def dropped(self, sid, fn):
-        np.add.at(self.vec["dropped"], sid, fn)
-
-    def roulette(self, sid_killed, fn_killed, sid_boost, fn_boost):
-        np.add.at(self.vec["roulette"], sid_killed, fn_killed)
-        np.add.at(self.vec["roulette"], sid_boost, -fn_boost)
-
-    def capped(self, sid, fn):
-        np.add.at(self.vec["capped"], sid, fn)
-        self.capped_flag[sid] = True
+        self._vec("dropped", sid, fn)
 
     def events(self, counts):
         self.n_events += counts
@@ -80,8 +91,9 @@ class ChunkTally:
         cell = iz * self.nx + ix
         nx_, nz_ = dirs[:, 0], dirs[:, -1]
         fl = f * ell
+        ncell = self.nx * self.nz
         for k, g in enumerate((1.0, nx_, nz_, nx_ * nx_, nx_ * nz_, nz_ * nz_)):
-            np.add.at(self.fields, (sid, k, cell), fl * g)
+            _add_at(self.fields, sid, k * ncell + cell, fl * g)
 
     # result --------------------------------------------------------------------
     def result(self) -> dict:
