@@ -486,6 +486,7 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
     retried = np.zeros(n_samples, np.int64)
     differs = np.zeros(n_samples, bool)
     delta_bottom = np.zeros(n_samples)
+    delta_integral = np.zeros(n_samples)
     extra = {}
     for k in range(n_samples):
         rng = rngs[k]
@@ -515,11 +516,13 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
             ch2 = net.chains()
             b2 = _bottom_of(ch2, scene, net.src)
             delta_bottom[k] = float(np.max(np.abs(base - b2))) if ok2 else np.nan
+            delta_integral[k] = float(np.sum(b2) - np.sum(base)) if ok2 else np.nan
             differs[k] = ok2 and (ch.shape != ch2.shape or delta_bottom[k] > 1e-12)
     out = tally.result()
     out["unsettled"], out["retried"] = unsettled, retried
     if scene.tallies.order_check:
         out["order_differs"], out["order_delta_bottom"] = differs, delta_bottom
+        out["order_delta_integral"] = delta_integral
     out.update(extra)
     return out
 

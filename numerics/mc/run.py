@@ -95,7 +95,12 @@ class RunResult:
                 b = d["bottom_integral"][~unsettled]
                 out["bottom_integral_settled_only"] = [float(b.mean()), float(b.std(ddof=1) / math.sqrt(b.size))]
         if "order_delta_bottom" in d:
-            out["order_delta_bottom_max"] = float(np.max(d["order_delta_bottom"]))
+            # what the processing order does: largest change of a bin, and the change of
+            # the mean bottom integral (shuffled minus first-in-first-out) with its error
+            out["order_delta_bottom_max"] = float(np.nanmax(d["order_delta_bottom"], initial=0.0))
+            di = d["order_delta_integral"][np.isfinite(d["order_delta_integral"])]
+            if di.size > 1:
+                out["order_delta_integral_mean"] = [float(di.mean()), float(di.std(ddof=1) / math.sqrt(di.size))]
         return out
 
     def profile(self) -> dict:
