@@ -18,7 +18,9 @@ line passes within a of the centre; chains below the cutoff are dropped (and boo
 
 Cycles: a chain never interacts with a defect that is one of its own ancestors; it
 passes through it.  (The paper says its procedure allows no cycles; this is the rule
-that makes that true.)  A sample whose processing has not settled after
+that makes that true.)  With merging, ancestry runs through nodes (a merged output
+depends on every input); without merging each chain is on its own and its ancestors are
+the defects of its lineage.  A sample whose processing has not settled after
 ``effects.max_events`` node updates is retried in a shuffled order up to
 ``effects.retries`` times; if it still does not settle it is scored as it stands and
 flagged ``unsettled`` (reported with every run, never dropped).
@@ -292,7 +294,7 @@ def _settle(px, pz, a, trig, wgt, side, source, fc, merging, cap, seed, capacity
     for s in range(source.shape[0]):
         _emit(src, source[s, 3], source[s, 4], source[s, 0], source[s, 1], source[s, 2], -1, px, pz, a, fc, ci, cf, alive,
               in_next, in_prev, in_head, in_tail, n_in, out_next, out_head, rank, queue, dirty,
-              seen, stack, st, start, items, cell, w, h, gnx, gnz)
+              seen, stack, st, merging, start, items, cell, w, h, gnx, gnz)
     events = 0
     while st[2] > 0:
         if st[4]:
@@ -348,10 +350,10 @@ def _settle(px, pz, a, trig, wgt, side, source, fc, merging, cap, seed, capacity
                     c1, s1, c2, s2 = trig[d, 0], trig[d, 1], trig[d, 2], trig[d, 3]
                     _emit(d, px[d], pz[d], f * wgt[d, 0], c1 * nx_ + s1 * qx, c1 * nz_ + s1 * qz, c, px, pz, a, fc, ci, cf,
                           alive, in_next, in_prev, in_head, in_tail, n_in, out_next, out_head, rank, queue,
-                          dirty, seen, stack, st, start, items, cell, w, h, gnx, gnz)
+                          dirty, seen, stack, st, merging, start, items, cell, w, h, gnx, gnz)
                     _emit(d, px[d], pz[d], f * wgt[d, 1], c2 * nx_ - s2 * qx, c2 * nz_ - s2 * qz, c, px, pz, a, fc, ci, cf,
                           alive, in_next, in_prev, in_head, in_tail, n_in, out_next, out_head, rank, queue,
-                          dirty, seen, stack, st, start, items, cell, w, h, gnx, gnz)
+                          dirty, seen, stack, st, merging, start, items, cell, w, h, gnx, gnz)
                 c = in_next[c]
         else:
             rx, rz = 0.0, 0.0
@@ -364,7 +366,7 @@ def _settle(px, pz, a, trig, wgt, side, source, fc, merging, cap, seed, capacity
             if f > 0:
                 _emit(d, px[d], pz[d], f, rx / f, rz / f, -1, px, pz, a, fc, ci, cf, alive, in_next, in_prev, in_head,
                       in_tail, n_in, out_next, out_head, rank, queue, dirty, seen, stack, st,
-                      start, items, cell, w, h, gnx, gnz)
+                      merging, start, items, cell, w, h, gnx, gnz)
     if st[4]:
         return FULL, events, st[0], ci, cf, alive, n_in
     return SETTLED, events, st[0], ci, cf, alive, n_in
@@ -372,7 +374,7 @@ def _settle(px, pz, a, trig, wgt, side, source, fc, merging, cap, seed, capacity
 
 @numba.njit(cache=True)
 def _emit(origin, ox, oz, f, nx_, nz_, parent, px, pz, a, fc, ci, cf, alive, in_next, in_prev, in_head, in_tail,
-          n_in, out_next, out_head, rank, queue, dirty, seen, stack, st,
+          n_in, out_next, out_head, rank, queue, dirty, seen, stack, st, merging,
           start, items, cell, w, h, gnx, gnz):  # pragma: no cover - compiled
     """Cast a chain from ``origin``; it stops at the first defect that is not one of its
     ancestors (no cycles), at a wall, or at once if below the cutoff."""
@@ -394,7 +396,14 @@ def _emit(origin, ox, oz, f, nx_, nz_, parent, px, pz, a, fc, ci, cf, alive, in_
     tmin = -1.0
     while True:
         j, te, tw, wall = ray_cast(ox, oz, nx_, nz_, tmin, origin, px, pz, a, start, items, cell, w, h, gnx, gnz)
-        if j < 0 or not _is_ancestor(j, origin, m, ci, in_next, in_head, out_head, rank, seen, stack, st):
+        if j < 0:
+            break
+        if merging:
+            # a merged node's output depends on all its inputs: ancestry is through nodes
+            if not _is_ancestor(j, origin, m, ci, in_next, in_head, out_head, rank, seen, stack, st):
+                break
+        elif not _in_lineage(j, parent, ci):
+            # without merging every chain is on its own: its ancestors are its lineage
             break
         tmin = te  # pass through an ancestor
     if j >= 0:
@@ -439,6 +448,17 @@ def _delete(c, ci, alive, in_next, in_prev, in_head, in_tail, n_in, queue, dirty
         m1 = queue.shape[0]
         queue[(st[1] + st[2]) % m1] = t
         st[2] += 1
+
+
+@numba.njit(cache=True)
+def _in_lineage(j, parent, ci):  # pragma: no cover - compiled
+    """Is defect j the origin of chain ``parent`` or of one of its forebears?"""
+    p = parent
+    while p >= 0:
+        if ci[p, 0] == j:
+            return True
+        p = ci[p, 2]
+    return False
 
 
 @numba.njit(cache=True)
