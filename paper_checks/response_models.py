@@ -86,14 +86,18 @@ def run(quick: bool, out) -> list[Check]:
               for k in ("frozen, merging", "frozen, no merging")}
         diff = xs["frozen, merging"][0] - xs["frozen, no merging"][0]
         err = np.hypot(xs["frozen, merging"][1], xs["frozen, no merging"][1])
+        lost = {k: float(runs[k].data["dropped"][:, -1].mean()) for k in xs}
+        ok = bool(np.all(np.abs(diff) < 3 * err)) and max(lost.values()) < 0.05
         checks.append(Check(
             f"merging negligible (h={h})", "the Boltzmann equation neglects merging (the Y process)",
             "no effect (implicit)", f"width/h {diff[0]:+.3f}, dip {diff[1]:+.3f}",
-            f"{err[0]:.3f}, {err[1]:.3f}", verdict(bool(np.all(np.abs(diff) < 3 * err))),
-            "merging minus no merging, rms width / h and dip G(0)/G(peak), each within 3 bootstrap se",
+            f"{err[0]:.3f}, {err[1]:.3f}", verdict(ok),
+            "merging minus no merging, rms width / h and dip G(0)/G(peak), each within 3 bootstrap se, "
+            "with less than 5 % of the force dropped by the cutoff in either run (without merging the "
+            "number of chains grows exponentially with depth and the cutoff takes over)",
             f"{runs['frozen, merging'].samples} samples with merging, {runs['frozen, no merging'].samples} without; "
-            + "; ".join(f"{k}: width/h {v[0][0]:.3f}+-{v[1][0]:.3f}, dip {v[0][1]:.3f}+-{v[1][1]:.3f}"
-                        for k, v in xs.items()), extra={"difference": diff.tolist(), "error": err.tolist()}))
+            + "; ".join(f"{k}: width/h {v[0][0]:.3f}+-{v[1][0]:.3f}, dip {v[0][1]:.3f}+-{v[1][1]:.3f}, "
+                        f"force dropped by the cutoff {lost[k]:.1%}" for k, v in xs.items()), extra={"difference": diff.tolist(), "error": err.tolist()}))
     fig.suptitle("Response at depth: annealed (Boltzmann) and frozen with / without merging, against G_e")
     fig.tight_layout()
     path = out / "response_models.png"

@@ -39,6 +39,7 @@ def frozen(h=60.0, **effects):
     ({"effects": {"branching": "sample"}}, "effects.branching"),
     ({"source": {"kind": "uniform", "spacing": 5000.0}}, "source.spacing"),
     ({"effects": {"small_forces": "roulette"}}, "effects.small_forces"),
+    ({"geometry": {"sides": "periodic"}}, "geometry.sides"),
     ({"geometry": {"dim": 3}, "medium": {"kind": "annealed"}, "effects": {"merging": False},
       "tallies": {"fields": True}}, "tallies.fields"),
 ])
