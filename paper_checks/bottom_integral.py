@@ -28,7 +28,8 @@ def run(quick: bool, out) -> list[Check]:
         variants += [("frozen, merging, cutoff 1e-4", "fig4", ("effects.cutoff=1e-4",), n),
                      ("frozen, merging, 2w = 2400 (Figure 5's box)", "fig5", ("geometry.height=400",), 100),
                      ("frozen, no merging, 2w = 500", "fig4", ("effects.merging=false", "geometry.height=400"), 200),
-                     ("frozen, merging, 2w = 1000", "fig4", ("geometry.width=1000",), n)]
+                     # 1000 samples of the 1000-wide box took 9.5 min of the full run
+                     ("frozen, merging, 2w = 1000", "fig4", ("geometry.width=1000",), 400)]
     rows = []
     for label, scene, ov, k in variants:
         r = simulate(scene, k, ov)
