@@ -4,8 +4,9 @@ Randomness is fixed per *unit* of samples, not per chunk: unit ``j`` (one sample
 frozen medium, ``annealed.UNIT`` = 1024 samples of an annealed one) draws from
 ``SeedSequence(seed, spawn_key=(j,))``; a chunk (the unit of work and of checkpoints)
 is a whole number of units, and chunk results are reduced in order.  So the same seed
-gives the same numbers bit for bit whatever the number of workers and the chunk size.  Each finished chunk is written at once (atomically), and
-``resume`` runs only the chunks that are missing.
+gives the same numbers bit for bit whatever the number of workers and the chunk size.
+Each finished chunk is written at once (atomically), and ``resume`` runs only the
+chunks that are missing.
 """
 from __future__ import annotations
 
