@@ -14,7 +14,8 @@ direction (the force weights then follow from force balance, derived in
   the paper's simulation rule (density 1).
 
 The quadrature (``moments.py``) integrates exactly the integrands that these objects
-expose, and the Monte Carlo draws children with :meth:`SplitLaw.children`; so theory and
+expose, and both Monte Carlo engines draw their splits with :meth:`SplitLaw.pool` (and
+:meth:`SplitLaw.children` turns them into child directions for a batch); so theory and
 simulation cannot drift apart.
 """
 from __future__ import annotations
