@@ -12,6 +12,11 @@ from .common import Check, elastic, plt, profile_width, verdict
 from .fig5_width import widths
 
 
+def diffusion_constant(w0: float, h0: float) -> float:
+    """Dd of the diffusive (q-model) response fitted to rms width w0 at depth h0."""
+    return w0 ** 2 / (2 * h0)
+
+
 def model_widths(hs: np.ndarray, w0: float, h0: float, c0: float) -> dict[str, np.ndarray]:
     """rms widths on |x| < 3h of each model, anchored at the smallest simulated h.
 
@@ -22,7 +27,7 @@ def model_widths(hs: np.ndarray, w0: float, h0: float, c0: float) -> dict[str, n
     """
     x = np.linspace(-3, 3, 6001)
     el = profile_width(x, elastic(x, 1.0))
-    Dd = w0 ** 2 / (2 * h0)
+    Dd = diffusion_constant(w0, h0)
     tau = Dd / c0 ** 2
     return {"hyperbolic": c0 * hs, "diffusive": np.sqrt(2 * Dd * hs),
             "telegraph": np.sqrt(2 * Dd * (hs - tau * (1 - np.exp(-hs / tau)))),
@@ -105,7 +110,7 @@ def run(quick: bool, out) -> list[Check]:
     fig.savefig(path, dpi=150)
     p.close(fig)
     path2 = out / "comparison_profiles.png"
-    profiles(rows, c0, ws[0] ** 2 / (2 * hs[0]), path2)
+    profiles(rows, c0, diffusion_constant(ws[0], hs[0]), path2)
     sim_slope = np.polyfit(np.log(hs), np.log(ws), 1)[0]
     chi = {k: float(np.sum(((ws - v) / es) ** 2) / len(hs)) for k, v in mods.items()}
     best = min(chi, key=chi.get)
