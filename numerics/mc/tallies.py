@@ -17,7 +17,7 @@ from .geometry import Box
 from .scene import Scene
 
 
-def _add_at(target: np.ndarray, rows: np.ndarray, cols: np.ndarray | None, values: np.ndarray) -> None:
+def _add_at(target: np.ndarray, rows: np.ndarray, cols, values: np.ndarray) -> None:
     """``target[rows, cols] += values`` with repeated indices, by bincount over the rows
     actually hit (np.add.at does the same about ten times slower)."""
     if rows.size == 0:
@@ -25,7 +25,7 @@ def _add_at(target: np.ndarray, rows: np.ndarray, cols: np.ndarray | None, value
     lo, hi = int(rows.min()), int(rows.max()) + 1
     block = target[lo:hi]
     width = int(np.prod(block.shape[1:]))
-    flat = (rows - lo) * width + (cols if cols is not None else 0)
+    flat = (rows - lo) * width + cols  # cols: an index array, or one column for all
     block += np.bincount(flat, weights=values, minlength=block.size).reshape(block.shape)
 
 
@@ -54,7 +54,7 @@ class ChunkTally:
     def _vec(self, key, sid, fn):
         d = fn.shape[1]
         for j in range(d):
-            _add_at(self.vec[key], sid, np.full(sid.size, j), fn[:, j])
+            _add_at(self.vec[key], sid, j, fn[:, j])
 
     def absorbed(self, sid, wall, end, dirs, f):
         d = self.box.dim
