@@ -1,2 +1,2 @@
 """The chainsplit command line (no physics lives here)."""
-__version__ = "0.2.0"
+__version__ = "0.3.0"

@@ -7,7 +7,7 @@ exact binary numbers they are.
 """
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import math
 from dataclasses import dataclass
@@ -48,6 +48,11 @@ class Angle:
             return mp.mpf(sp.N(d, dps + 5, maxn=10 ** 6))
 
     def __float__(self) -> float:
+        return self._float
+
+    @cached_property
+    def _float(self) -> float:
+        # evaluated once: the Monte Carlo engines read their angles in every block
         return float(sp.N(self.expr, 20))
 
     def degrees(self) -> float:

@@ -101,28 +101,38 @@ class SplitLaw(ABC):
         Rows: cos, sin of theta_1 and theta_2; the force weights f_1/f, f_2/f (force
         balance, from ``theory.kernel``, lambdified in the cosines and sines so that no
         further trigonometry is needed); the orientation of the split plane: in 2-D the
-        mirror side (+1 or -1, keeping the law isotropic whatever its asymmetry) and 0, in
-        3-D the cosine and sine of a uniform azimuth around the incoming direction.
-        Both Monte Carlo engines draw their splits here, through :func:`child_dirs`.
+        mirror side (+1 or -1, keeping the law isotropic whatever its asymmetry; always +1
+        for a law symmetric under theta_1 <-> theta_2, which mirroring leaves unchanged)
+        and 0, in 3-D the cosine and sine of a uniform azimuth around the incoming
+        direction.  Both Monte Carlo engines draw their splits here, through
+        :func:`child_dirs`.
         """
         th1, th2 = self.sample_angles(rng, n, theta_max, dim)
+        same = th2 is th1
         out = np.empty((8, n))  # one contiguous row per column, written in place
-        _cos_sin(th1, out[0], out[1])
-        if th2 is th1:
-            out[2], out[3] = out[0], out[1]
+        # cos and sin from t = tan(theta/2): numpy's tan is vectorized, its sin and cos
+        # are not (about 3 ns against 15 ns per element here)
+        np.tan(np.multiply(th1, 0.5, out=out[0]), out=out[0])
+        if not same:
+            np.tan(np.multiply(th2, 0.5, out=out[2]), out=out[2])
+        if dim != 2:
+            np.tan(np.multiply(np.pi, rng.random(n, out=out[6]) - 0.5, out=out[6]), out=out[6])
+        elif self.exchangeable:
+            out[6] = 0.0
         else:
-            _cos_sin(th2, out[2], out[3])
+            rng.random(n, out=out[6])
+        _trig_rows(out, same, dim == 2)
         trig = self._weights_trig
         if trig is not None:
             out[4], out[5] = trig(out[0], out[1], out[2], out[3])
         else:
             out[4:6] = self.weights(th1, th2).T
-        if dim == 2:
-            np.copysign(1.0, 0.5 - rng.random(n), out=out[6])  # +1 where U < 0.5
-            out[7] = 0.0
-        else:
-            _cos_sin(np.pi * (2 * rng.random(n) - 1), out[6], out[7])
         return out
+
+    @property
+    def exchangeable(self) -> bool:
+        """Is the law unchanged by swapping the two children (theta_1 <-> theta_2)?"""
+        return True
 
     @cached_property
     def _weights_trig(self):
@@ -157,19 +167,29 @@ class SplitLaw(ABC):
         return pool[4:6].T.copy(), kids
 
 
-def _cos_sin(theta: np.ndarray, c: np.ndarray, s: np.ndarray) -> None:
-    """cos and sin of angles in [-pi, pi] into ``c``, ``s``, from t = tan(theta/2):
-    (1-t^2)/(1+t^2) and 2t/(1+t^2).  numpy's tan is vectorized and several times cheaper
-    than its sin and cos; the absolute error is within 2.3e-16 of theirs."""
-    t = np.multiply(theta, 0.5)
-    np.tan(t, out=t)
-    np.multiply(t, t, out=c)          # c = t^2 for now
-    d = np.add(c, 1.0)
-    np.reciprocal(d, out=d)
-    np.multiply(t, d, out=s)
-    s *= 2.0
-    np.subtract(1.0, c, out=c)
-    c *= d
+@numba.njit(cache=True)
+def _trig_rows(out, same, planar):  # pragma: no cover - compiled
+    """Turn the pool's rows of t = tan(theta/2) into cos theta = (1 - t^2)/(1 + t^2) and
+    sin theta = 2t/(1 + t^2) (rows 0, 1 and 2, 3; the azimuth in rows 6, 7 in 3-D; within
+    2.3e-16 of numpy's cos and sin), and in 2-D the uniform in row 6 into the mirror side
+    (+1 where it is <= 1/2), row 7 into 0."""
+    for i in range(out.shape[1]):
+        t = out[0, i]
+        d = 1.0 / (1.0 + t * t)
+        out[0, i], out[1, i] = (1.0 - t * t) * d, 2.0 * t * d
+        if same:
+            out[2, i], out[3, i] = out[0, i], out[1, i]
+        else:
+            t = out[2, i]
+            d = 1.0 / (1.0 + t * t)
+            out[2, i], out[3, i] = (1.0 - t * t) * d, 2.0 * t * d
+        if planar:
+            out[6, i] = 1.0 if out[6, i] <= 0.5 else -1.0
+            out[7, i] = 0.0
+        else:
+            t = out[6, i]
+            d = 1.0 / (1.0 + t * t)
+            out[6, i], out[7, i] = (1.0 - t * t) * d, 2.0 * t * d
 
 
 def _weights_in_trig(split):
@@ -184,7 +204,7 @@ def _weights_in_trig(split):
     ws = [sp.expand_trig(sp.sympify(w)).subs(rep) for w in split.weights]
     if any(w.free_symbols & {a1, a2} for w in ws):
         return None
-    return sp.lambdify((c1, s1, c2, s2), ws, "numpy")
+    return sp.lambdify((c1, s1, c2, s2), ws, "numpy", cse=True)
 
 
 @numba.njit(cache=True, inline="always")
@@ -386,6 +406,14 @@ class PlanarLaw(SplitLaw):
         swapped = rho.subs({kernel.theta1: kernel.theta2, kernel.theta2: kernel.theta1}, simultaneous=True)
         return sp.simplify(rho - swapped) == 0
 
+    @property
+    def exchangeable(self) -> bool:
+        return self._exchangeable
+
+    @cached_property
+    def _exchangeable(self) -> bool:
+        return self.is_symmetric()  # decided once: the engines draw pools all the time
+
     def integrands(self, dim: int) -> dict:
         return _planar_integrands(self)
 
@@ -395,7 +423,10 @@ class PlanarLaw(SplitLaw):
         if not self._uniform:
             raise ValueError(f"law {self.name!r} has a non-uniform density and no sampler")
         # (1 - U) in (0, 1]: the corner theta_1 = theta_2 = 0 (0/0 weights) is never drawn
-        return theta_max * (1 - rng.random(n)), theta_max * (1 - rng.random(n))
+        th = rng.random((2, n))
+        np.subtract(1.0, th, out=th)
+        th *= theta_max
+        return th[0], th[1]
 
     @cached_property
     def _uniform(self) -> bool:

@@ -10,9 +10,10 @@ The transport itself (``_transport``) is compiled with numba: a chain's history 
 sequence of dependent steps, and a vectorized numpy version measured 1.4 million
 collisions per second against the 8 million asked for.  Samples are run one after the
 other, each chain of a sample from a stack (depth first), each block of ``UNIT``
-samples with its own random generator; absorbed chains and flights are handed back in blocks to the tallies
-(``tallies.ChunkTally``), which score them with numpy.  The engine returns raw sums; it
-never prints.
+samples with its own random generator.  Absorbed chains are scored in the kernel by the
+compiled scoring functions of ``tallies`` (the ones the frozen engine uses too); flights,
+when the field tallies are on, are handed back in blocks and scored with numpy.  The
+engine returns raw sums; it never prints.
 """
 from __future__ import annotations
 
@@ -22,12 +23,13 @@ import numpy as np
 from ..laws import child_dirs
 from .geometry import Box, source_chains
 from .scene import Scene
-from .tallies import ChunkTally
+from .tallies import ChunkTally, close_sample, score_exit
 
-UNIT = 1024         # samples per random stream (the unit of randomness, see run.py)
-POOL_FIRST = 1 << 12    # splits drawn at first for a unit; doubled at each refill ...
-POOL = 1 << 16          # ... up to this
-BLOCK = 1 << 15     # absorbed chains (and flights) handed to the tallies at a time
+UNIT = 4096         # samples per random stream (the unit of randomness, see run.py)
+POOL_FIRST = 1 << 12    # splits drawn at first for a unit; then as many as the unit's
+POOL = 1 << 14          # progress predicts (draws left over when a unit ends are wasted), at most this
+                        # (larger pools leave the cache: the numpy passes that draw them slow down)
+BLOCK = 1 << 15     # flights handed to the field tallies at a time
 DONE, NEED = 0, 1
 SMALL = {"none": 0, "cutoff": 1, "roulette": 2}
 
@@ -49,7 +51,6 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
     # the kernel works with 3-vectors (x, y, z); a 2-D chain has y = n_y = 0
     cols = [0, 2] if dim == 2 else [0, 1, 2]
     stack = np.empty((1024, 7))
-    absorbed = np.empty((BLOCK, 9))
     flights = np.empty((BLOCK if tally.fields_on else 1, 9))
     vec = {k: np.zeros((n_samples, 3)) for k in ("dropped", "roulette", "capped")}
     small = SMALL[eff.small_forces]
@@ -61,23 +62,28 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
         starts = np.searchsorted(sid, np.arange(nb + 1)).astype(np.int64)
         src = np.zeros((sid.size, 7))
         src[:, cols], src[:, [c + 3 for c in cols]], src[:, 6] = pos, dirs, f
-        # 0 sample, 1 stack size, 2 pool index, 3 absorbed, 4 flights, 5 sample started
-        st = np.zeros(6, np.int64)
+        # 0 sample, 1 stack size, 2 pool index, 3 flights, 4 sample started
+        st = np.zeros(5, np.int64)
         size = POOL_FIRST
         pool = law.pool(rng, size, thm, dim)
+        drawn = size
         view = slice(k0, k0 + nb)
+        rows = tally.bottom[view] if tally.bottom.shape[0] else tally.bottom
         while True:
             status = _transport(rng, st, stack, starts, src, pool, dim == 2, box.half_width, box.height,
                                 box.periodic, scene.mean_free_path, eff.branching == "full", small, eff.cutoff,
                                 eff.roulette_survival, eff.max_events, tally.n_events[view],
                                 tally.capped_flag[view], vec["dropped"][view], vec["roulette"][view],
-                                vec["capped"][view], absorbed, flights, tally.fields_on)
-            _flush(tally, absorbed, flights, st, cols, k0, rng)
+                                vec["capped"][view], tally.walls[view], tally.row, tally.bottom_sum[b],
+                                tally.bottom_sumsq[b], tally.bottom_integral[view], rows, flights,
+                                tally.fields_on)
+            _flush(tally, flights, st, cols, k0, rng)
             if status == DONE:
                 break
             if st[2] >= pool.shape[1]:
-                size = min(2 * size, POOL)
+                size = _next_pool(size, drawn, int(st[0]), nb)
                 pool = law.pool(rng, size, thm, dim)
+                drawn += size
                 st[2] = 0
             if st[1] + 2 > stack.shape[0]:
                 stack = np.concatenate([stack, np.empty_like(stack)])
@@ -86,17 +92,23 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
     return tally.result()
 
 
-def _flush(tally: ChunkTally, absorbed, flights, st, cols, k0, rng) -> None:
-    """Score the absorbed chains and the flights of the last block; empty the buffers.
-    Rows: sample, wall (or force), force (or length), position (3), direction (3)."""
+def _next_pool(size: int, drawn: int, done: int, n: int) -> int:
+    """Splits to draw next for a unit of ``n`` samples of which ``done`` are finished
+    after ``drawn`` splits: 10 % over the prediction (and a little more), so that a unit
+    seldom needs a further small pool; twice the last size while no sample is done."""
+    if done == 0:
+        return min(2 * size, POOL)
+    return int(min(max(1.1 * drawn * (n - done) / done + 256, 1024), POOL))
+
+
+def _flush(tally: ChunkTally, flights, st, cols, k0, rng) -> None:
+    """Score the flights of the last block on the field grid; empty the buffer.
+    Rows: sample, force, length, position (3), direction (3)."""
     pc, nc = [3 + c for c in cols], [6 + c for c in cols]
-    a = absorbed[:st[3]]
-    if a.shape[0]:
-        tally.absorbed(a[:, 0].astype(np.intp) + k0, a[:, 1].astype(np.intp), a[:, pc], a[:, nc], a[:, 2])
-    fl = flights[:st[4]]
+    fl = flights[:st[3]]
     if fl.shape[0]:
         tally.track(fl[:, 0].astype(np.intp) + k0, fl[:, pc], fl[:, nc], fl[:, 1], fl[:, 2], rng)
-    st[3] = st[4] = 0
+    st[3] = 0
 
 
 @numba.njit(cache=True, inline="always")
@@ -123,19 +135,26 @@ def _wall(x, y, z, nx, ny, nz, w, h, planar, periodic):  # pragma: no cover - co
 
 @numba.njit(cache=True)
 def _transport(rng, st, stack, starts, src, pool, planar, w, h, periodic, lam, full, small, fc, q, cap,
-               events, capped_flag, dropped, roulette, capped, absorbed, flights, fields_on):  # pragma: no cover
-    """Advance the chunk until it is done or a resource runs out (the pool of splits, a
-    buffer, the stack); the chain in flight is then pushed back and NEED returned, and
-    the caller refills and calls again.  The state lives in ``st`` and ``stack``; it is
-    kept in local variables while running (the arrays would alias every store)."""
+               events, capped_flag, dropped, roulette, capped, walls, row, bsum, bsumsq, integral, rows,
+               flights, fields_on):  # pragma: no cover - compiled
+    """Advance the block until it is done or a resource runs out (the pool of splits, the
+    flight buffer, the stack); the chain in flight is then pushed back and NEED returned,
+    and the caller refills and calls again.  The state lives in ``st`` and ``stack``; it
+    is kept in local variables while running (the arrays would alias every store).
+    Absorbed chains are scored here (``tallies.score_exit``), each sample's bottom profile
+    folded into the unit's sums when its last chain is done (``tallies.close_sample``)."""
     n_samples = starts.shape[0] - 1
-    k, ns, pi, na, nf, started = st[0], st[1], st[2], st[3], st[4], st[5]
-    npool, nabs, nfl, nstack = pool.shape[1], absorbed.shape[0], flights.shape[0], stack.shape[0]
+    k, ns, pi, nf, started = st[0], st[1], st[2], st[3], st[4]
+    npool, nfl, nstack = pool.shape[1], flights.shape[0], stack.shape[0]
+    ev = events[k] if k < n_samples else 0
     status = DONE
     while k < n_samples:
         if ns == 0:
             if started:
+                events[k] = ev
+                close_sample(row, bsum, bsumsq, integral, rows, k)
                 k += 1
+                ev = 0
                 started = 0
                 continue
             if ns + starts[k + 1] - starts[k] + 2 > nstack:
@@ -152,29 +171,31 @@ def _transport(rng, st, stack, starts, src, pool, planar, w, h, periodic, lam, f
         nx, ny, nz, f = stack[ns, 3], stack[ns, 4], stack[ns, 5], stack[ns, 6]
         need = False
         while True:
-            # resources for one more step: a split, a buffer slot each, two stack slots
-            if pi >= npool or na >= nabs or nf >= nfl or ns + 2 > nstack:
+            # resources for one more step: a split, a flight slot, two stack slots
+            if pi >= npool or nf >= nfl or ns + 2 > nstack:
                 need = True
                 break
             ell = lam * rng.standard_exponential()
-            tw, wall = _wall(x, y, z, nx, ny, nz, w, h, planar, periodic)
+            xe, ye, ze = x + ell * nx, y + ell * ny, z + ell * nz
+            # the distance to the wall (divisions) only for the flights that leave the box
+            inside = 0.0 <= ze <= h and (periodic or (-w <= xe <= w and (planar or -w <= ye <= w)))
+            if not inside:
+                tw, wall = _wall(x, y, z, nx, ny, nz, w, h, planar, periodic)
+                ell = min(ell, tw)
             if fields_on:
-                flights[nf, 0], flights[nf, 1], flights[nf, 2] = k, f, min(ell, tw)
+                flights[nf, 0], flights[nf, 1], flights[nf, 2] = k, f, ell
                 flights[nf, 3], flights[nf, 4], flights[nf, 5] = x, y, z
                 flights[nf, 6], flights[nf, 7], flights[nf, 8] = nx, ny, nz
                 nf += 1
-            if ell >= tw:
-                absorbed[na, 0], absorbed[na, 1], absorbed[na, 2] = k, wall, f
-                absorbed[na, 3], absorbed[na, 4], absorbed[na, 5] = x + tw * nx, y + tw * ny, z + tw * nz
-                absorbed[na, 6], absorbed[na, 7], absorbed[na, 8] = nx, ny, nz
-                na += 1
+            if not inside:
+                score_exit(walls[k], row, wall, x + ell * nx, y + ell * ny, nx, ny, nz, f, w, planar)
                 break
-            x, y, z = x + ell * nx, y + ell * ny, z + ell * nz
+            x, y, z = xe, ye, ze
             if periodic:
                 x = (x + w) % (2 * w) - w
                 y = (y + w) % (2 * w) - w
-            events[k] += 1
-            if events[k] > cap:
+            ev += 1
+            if ev > cap:
                 capped[k, 0] += f * nx
                 capped[k, 1] += f * ny
                 capped[k, 2] += f * nz
@@ -206,7 +227,9 @@ def _transport(rng, st, stack, starts, src, pool, planar, w, h, periodic, lam, f
             ns += 1
             status = NEED
             break
-    st[0], st[1], st[2], st[3], st[4], st[5] = k, ns, pi, na, nf, started
+    if k < n_samples:
+        events[k] = ev
+    st[0], st[1], st[2], st[3], st[4] = k, ns, pi, nf, started
     return status
 
 

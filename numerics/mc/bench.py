@@ -20,6 +20,17 @@ def _timed(scene, samples, seed=1, **kw):
     return statistics.median(ts), r
 
 
+def _rate(scene, samples, repeats):
+    """Collisions per second of whole runs (default chunks, tallies, reduction):
+    median, lowest and highest over ``repeats`` runs of different seeds."""
+    rates = []
+    for k in range(repeats):
+        t0 = time.perf_counter()
+        r = run(scene, samples, seed=1 + k)
+        rates.append(float(r.data["events"].sum()) / (time.perf_counter() - t0))
+    return statistics.median(rates), min(rates), max(rates)
+
+
 def _annealed(**eff):
     return from_dict({"geometry": {"width": 400.0, "height": 200.0},
                       "medium": {"kind": "annealed"},
@@ -29,20 +40,18 @@ def _annealed(**eff):
 def mc_bench(quick: bool = False) -> dict:
     """Measured medians (seconds) and derived rates; one run, one machine."""
     out: dict = {}
-    # annealed, branch sampled: collisions per second per core
-    n = 16384
-    s = _annealed(branching="sample")
-    run(s, 1024, seed=0)
-    t, r = _timed(s, n, chunk=n)
-    out["annealed_sample_collisions_per_s"] = float(r.data["events"].sum() / t)
-    t, r = _timed(_annealed(branching="full", small_forces="cutoff", cutoff=1e-3), 4096)
-    out["annealed_full_cutoff_collisions_per_s"] = float(r.data["events"].sum() / t)
-    t2, r2 = _timed(_annealed(branching="full", small_forces="roulette", cutoff=1e-3), 4096)
-    out["annealed_full_roulette_collisions_per_s"] = float(r2.data["events"].sum() / t2)
+    # annealed: collisions per second on one core (the machines are shared: the median of
+    # several runs, with the lowest and highest beside it)
     sf = _annealed(branching="full", small_forces="cutoff", cutoff=1e-3)
     sf.tallies.fields = True
-    t3, r3 = _timed(sf, 4096)
-    out["annealed_fields_collisions_per_s"] = float(r3.data["events"].sum() / t3)
+    for label, s, n in (("sample", _annealed(branching="sample"), 65536),
+                        ("full_cutoff", _annealed(branching="full", small_forces="cutoff", cutoff=1e-3), 4096),
+                        ("full_roulette", _annealed(branching="full", small_forces="roulette", cutoff=1e-3), 4096),
+                        ("fields", sf, 4096)):
+        run(s, 4096, seed=0)  # compile
+        med, lo, hi = _rate(s, n, 5 if quick else 9)
+        out[f"annealed_{label}_collisions_per_s"] = med
+        out[f"annealed_{label}_collisions_per_s_low_high"] = f"{lo:.4g} / {hi:.4g}"
     # frozen with merging (Figure 4's scene, f_c = 1e-5): cost against h, and each effect
     hs = (50, 100, 200) if quick else (50, 100, 200, 400)
     per = {}

@@ -557,12 +557,13 @@ def _score(tally: ChunkTally, k: int, ch: np.ndarray, src: int) -> None:
     dropped = ch[:, 1] == -10
     if np.any(walls):
         w = (-1 - ch[walls, 1]).astype(np.intp)
-        tally.absorbed(sid[walls], w, ch[walls, 7:9], ch[walls, 3:5], ch[walls, 2])
+        tally.absorbed(k, w, ch[walls, 7:9], ch[walls, 3:5], ch[walls, 2])
     if np.any(dropped):
         tally.dropped(sid[dropped], fn[dropped])
+    tally.close(k)
 
 
 def _bottom_of(ch: np.ndarray, scene: Scene, src: int) -> np.ndarray:
-    t = ChunkTally(scene, 1)
+    t = ChunkTally(scene, 1, keep_rows=True)
     _score(t, 0, ch, src)
-    return t.bottom[0] if t.bottom is not None else np.zeros(1)
+    return t.bottom[0] if t.bins else np.zeros(1)

@@ -1,9 +1,10 @@
 """Runs: chunks, seeds, executors, checkpoints and resume; the engines hold no I/O.
 
 Randomness is fixed per *unit* of samples, not per chunk: unit ``j`` (one sample of a
-frozen medium, ``annealed.UNIT`` = 1024 samples of an annealed one) draws from
-``SeedSequence(seed, spawn_key=(j,))``; a chunk (the unit of work and of checkpoints)
-is a whole number of units, and chunk results are reduced in order.  So the same seed
+frozen medium, ``annealed.UNIT`` = 4096 samples of an annealed one) draws from
+``SeedSequence(seed, spawn_key=(j,))`` (bit generator SFC64); a chunk (the unit of
+work and of checkpoints) is a whole number of units, and chunk results are reduced in
+order.  So the same seed
 gives the same numbers bit for bit whatever the number of workers and the chunk size.
 Each finished chunk is written at once (atomically), and ``resume`` runs only the
 chunks that are missing.
@@ -44,7 +45,10 @@ def _chunk_task(scene_dict: dict, entropy: int, index: int, n: int, chunk: int) 
     scene = from_dict(scene_dict, scene_dict.get("name", "scene"))
     eng = engine(scene)
     first = index * chunk // eng.UNIT
-    rngs = [np.random.Generator(np.random.PCG64(np.random.SeedSequence(entropy, spawn_key=(j,))))
+    # SFC64: numpy's fastest bit generator here (about 1 ns a double less than PCG64, 5 %
+    # of the annealed engine's time); its 64-bit counter keeps distinct streams apart for
+    # at least 2^64 draws (numpy's documentation), far beyond any run
+    rngs = [np.random.Generator(np.random.SFC64(np.random.SeedSequence(entropy, spawn_key=(j,))))
             for j in range(first, first + math.ceil(n / eng.UNIT))]
     t0 = time.perf_counter()
     res = eng.simulate_chunk(scene, rngs, n)
@@ -151,7 +155,8 @@ def run(scene: Scene, samples: int, seed: int | None = None, workers: int = 1,
         if resume and mfile.exists():
             old = json.loads(mfile.read_text())
             if old != meta:
-                raise ValueError(f"--resume: {outdir} holds a run with another scene, seed or chunk size")
+                raise ValueError(f"--resume: {outdir} holds a run with another scene, seed, chunk size "
+                                 f"or package version ({old.get('version')}; this is {__version__})")
             for i in range(n_chunks):
                 f = outdir / "chunks" / f"chunk_{i:06d}.npz"
                 if f.exists():

@@ -1,7 +1,10 @@
 """Tallies: raw per-chunk sums from the engines, and the statistics that judge them.
 
 Engines call a :class:`ChunkTally`; it keeps per-sample scores (so that every error bar
-and every convergence statistic comes from independent samples) and per-bin sums.
+and every convergence statistic comes from independent samples) and per-bin sums.  An
+absorbed chain is booked by :func:`score_exit` and a finished sample folded in by
+:func:`close_sample`, compiled functions that the annealed kernel calls directly and the
+frozen engine through :meth:`ChunkTally.absorbed` and :meth:`ChunkTally.close`.
 :func:`statistics` turns per-sample scores into mean, standard error and the checks a
 transport code uses to decide whether a tally can be trusted (MCNP's: relative error,
 variance of the variance, figure of merit over the run, slope of the tail of the largest
@@ -11,6 +14,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from .geometry import Box
@@ -30,16 +34,28 @@ def _add_at(target: np.ndarray, rows: np.ndarray, cols, values: np.ndarray) -> N
 
 
 class ChunkTally:
-    """Accumulates what one chunk of samples scores (only the tallies asked for)."""
+    """Accumulates what one chunk of samples scores (only the tallies asked for).
 
-    def __init__(self, scene: Scene, n: int, unit: int = 1):
+    The bottom stress is scored one sample at a time into ``row`` (by
+    :func:`score_exit`, which the compiled engines call directly) and folded into the
+    per-unit sums when the sample is closed (:func:`close_sample`): so no engine keeps an
+    (n, bins) array unless every sample's profile is asked for (``bottom_samples``).
+    """
+
+    def __init__(self, scene: Scene, n: int, unit: int = 1, keep_rows: bool | None = None):
         self.scene, self.n, self.unit = scene, n, unit
         self.box = Box.from_scene(scene)
         d, W = self.box.dim, self.box.n_walls
-        self.bins = scene.tallies.bottom_bins
+        self.bins = scene.tallies.bottom_bins if scene.tallies.bottom else 0
         self.vec = {k: np.zeros((n, d)) for k in ("applied", "dropped", "roulette", "capped")}
         self.walls = np.zeros((n, W, d))
-        self.bottom = np.zeros((n, self.bins)) if scene.tallies.bottom else None
+        units = -(-n // unit)
+        self.bottom_sum = np.zeros((units, self.bins))
+        self.bottom_sumsq = np.zeros((units, self.bins))
+        self.bottom_integral = np.zeros(n)
+        keep = scene.tallies.bottom_samples if keep_rows is None else keep_rows
+        self.bottom = np.zeros((n if keep else 0, self.bins))
+        self.row = np.zeros(2 * self.bins + 1)  # profile, touched bins, their count
         self.capped_flag = np.zeros(n, bool)
         self.n_events = np.zeros(n, np.int64)
         self.fields_on = bool(scene.tallies.fields)
@@ -56,23 +72,16 @@ class ChunkTally:
         for j in range(d):
             _add_at(self.vec[key], sid, j, fn[:, j])
 
-    def absorbed(self, sid, wall, end, dirs, f):
-        d = self.box.dim
-        for j in range(d):
-            _add_at(self.walls, sid, wall * d + j, f * dirs[:, j])
-        if self.bottom is None:
-            return
-        b = wall == 1
-        w = self.box.half_width
-        if self.box.dim == 2:
-            coord = (end[b, 0] + w) / (2 * w)      # x across the full width
-        else:
-            coord = np.hypot(end[b, 0], end[b, 1]) / w  # radius; corners beyond w not binned
-            b[b] = coord < 1
-            coord = coord[coord < 1]
-        k = np.clip((coord * self.bins).astype(np.intp), 0, self.bins - 1)
-        # vertical stress: a chain crossing the line scores f |n_z| (compression positive)
-        _add_at(self.bottom, sid[b], k, f[b] * np.abs(dirs[b, -1]))
+    def absorbed(self, k: int, wall, end, dirs, f) -> None:
+        """Chains of sample ``k`` absorbed at ``wall`` (array), ending at ``end`` (n, dim)
+        with directions ``dirs`` (n, dim) and forces ``f``."""
+        _exits(self.walls[k], self.row, wall, end, dirs, f, self.box.half_width)
+
+    def close(self, k: int) -> None:
+        """Sample ``k`` is scored: fold its bottom profile into the sums."""
+        u = k // self.unit
+        close_sample(self.row, self.bottom_sum[u], self.bottom_sumsq[u], self.bottom_integral,
+                     self.bottom, k)
 
     def dropped(self, sid, fn):
         self._vec("dropped", sid, fn)
@@ -97,25 +106,24 @@ class ChunkTally:
 
     # result --------------------------------------------------------------------
     def result(self) -> dict:
-        walls_total = self.walls.sum(axis=1)
-        residual = (self.vec["applied"] - walls_total - self.vec["dropped"]
-                    - self.vec["roulette"] - self.vec["capped"])
-        norm = np.linalg.norm(self.vec["applied"], axis=1)
+        residual = self.vec["applied"] - self.vec["dropped"] - self.vec["roulette"] - self.vec["capped"]
+        for j in range(self.walls.shape[1]):  # numpy's sum over a short middle axis is slow
+            residual -= self.walls[:, j]
+        norm = _norm(self.vec["applied"])
         out = {
             "applied": self.vec["applied"], "walls": self.walls,
             "dropped": self.vec["dropped"], "roulette": self.vec["roulette"],
             "capped_force": self.vec["capped"], "capped": self.capped_flag,
             "events": self.n_events,
-            "ledger_residual": np.linalg.norm(residual, axis=1) / np.where(norm > 0, norm, 1.0),
+            "ledger_residual": _norm(residual) / np.where(norm > 0, norm, 1.0),
             "ledger_residual_vec": residual,
         }
         # sums over samples are kept per unit of randomness (partials in a leading axis) and
         # added up only by combine(), in unit order: so they do not depend on the chunks
         out["n"] = np.array([min(self.unit, self.n - a) for a in range(0, self.n, self.unit)])
-        if self.bottom is not None:
-            out["bottom_integral"] = self.bottom.sum(axis=1)
-            out["bottom_sum"] = self._partials(self.bottom)
-            out["bottom_sumsq"] = self._partials(self.bottom ** 2)
+        if self.bins:
+            out["bottom_integral"] = self.bottom_integral
+            out["bottom_sum"], out["bottom_sumsq"] = self.bottom_sum, self.bottom_sumsq
             if self.scene.tallies.bottom_samples:
                 out["bottom_samples"] = self.bottom
         if self.fields_on:
@@ -125,6 +133,71 @@ class ChunkTally:
 
     def _partials(self, a: np.ndarray) -> np.ndarray:
         return np.stack([a[i:i + self.unit].sum(axis=0) for i in range(0, self.n, self.unit)])
+
+
+@numba.njit(cache=True, inline="always")
+def score_exit(walls_k, row, wall, x, y, nx, ny, nz, f, w, planar):  # pragma: no cover - compiled
+    """Book one chain absorbed at ``wall`` at (x, y) with direction n and force f: its
+    force vector on that wall (``walls_k``: shape (walls, dim) of its sample) and, at the
+    bottom, its vertical stress f |n_z| (compression positive) in its bin of ``row``: x
+    across the full width in 2-D, the radius in 3-D (corners beyond w are not binned).
+
+    ``row`` has ``bins`` entries, then the list of bins touched so far and its length
+    (the last entry), so that closing a sample costs its chains, not the bins."""
+    if planar:
+        walls_k[wall, 0] += f * nx
+        walls_k[wall, 1] += f * nz
+    else:
+        walls_k[wall, 0] += f * nx
+        walls_k[wall, 1] += f * ny
+        walls_k[wall, 2] += f * nz
+    bins = (row.shape[0] - 1) // 2
+    g = f * abs(nz)
+    if wall != 1 or bins == 0 or not g > 0.0:
+        return
+    if planar:
+        c = (x + w) / (2 * w)
+    else:
+        c = math.sqrt(x * x + y * y) / w
+        if c >= 1:
+            return
+    b = min(max(int(c * bins), 0), bins - 1)
+    if row[b] == 0.0:  # scores are positive: a zero bin is untouched
+        nt = int(row[-1])
+        row[bins + nt] = b
+        row[-1] = nt + 1
+    row[b] += g
+
+
+@numba.njit(cache=True, inline="always")
+def close_sample(row, bsum, bsumsq, integral, rows, k):  # pragma: no cover - compiled
+    """Fold the finished sample k's profile (``row``, see :func:`score_exit`) into its
+    unit's sums (in sample order, so grouping samples into chunks changes nothing), record
+    its integral (and the profile itself if ``rows`` is not empty), and clear ``row``."""
+    bins = (row.shape[0] - 1) // 2
+    tot = 0.0
+    for j in range(int(row[-1])):
+        b = int(row[bins + j])
+        v = row[b]
+        bsum[b] += v
+        bsumsq[b] += v * v
+        tot += v
+        if rows.shape[0]:
+            rows[k, b] = v
+        row[b] = 0.0
+    row[-1] = 0.0
+    integral[k] = tot
+
+
+@numba.njit(cache=True)
+def _exits(walls_k, row, wall, end, dirs, f, w):  # pragma: no cover - compiled
+    planar = end.shape[1] == 2
+    for i in range(f.shape[0]):
+        if planar:
+            score_exit(walls_k, row, wall[i], end[i, 0], 0.0, dirs[i, 0], 0.0, dirs[i, 1], f[i], w, True)
+        else:
+            score_exit(walls_k, row, wall[i], end[i, 0], end[i, 1], dirs[i, 0], dirs[i, 1], dirs[i, 2],
+                       f[i], w, False)
 
 
 SUMMED = ("bottom_sum", "bottom_sumsq", "fields_sum", "fields_sumsq", "n")
@@ -143,9 +216,16 @@ def combine(chunks: list[dict]) -> dict:
                 for part in v:
                     acc = acc + part
             out[key] = acc
+        elif len(vals) == 1:
+            out[key] = np.atleast_1d(vals[0])
         else:
             out[key] = np.concatenate([np.atleast_1d(v) for v in vals], axis=0)
     return out
+
+
+def _norm(v: np.ndarray) -> np.ndarray:
+    """Euclidean norm of each row of an (n, 2) or (n, 3) array."""
+    return np.sqrt(sum(v[:, j] * v[:, j] for j in range(v.shape[1])))
 
 
 def statistics(x: np.ndarray, seconds: float | None = None, cumulative_points: int = 10) -> dict:

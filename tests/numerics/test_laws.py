@@ -41,6 +41,33 @@ def test_sampled_moments_match_quadrature(name, dim):
         assert abs(sample.mean() - exact) < 5 * se, (sample.mean(), exact, se)
 
 
+def test_split_plane_isotropic_in_2d():
+    # The pool mirrors a 2-D split at random only when the law is not symmetric under
+    # theta_1 <-> theta_2.  Either way the children must be mirror symmetric about the
+    # incoming direction: E[sum_i w_i x_i |x_i|] = 0 (x_i the transverse component).  For
+    # an asymmetric law (density ~ theta_1) the first child alone must average to 0 too,
+    # which fails without the mirror (E[w_1 x_1] > 0).  Tolerance: 5 standard errors.
+    from numerics.laws import INDEPENDENT, PlanarLaw
+    from theory import kernel
+
+    asym = PlanarLaw("asym", density=kernel.theta1,
+                     sampler=lambda rng, n, tm: (tm * np.sqrt(1 - rng.random(n)), tm * (1 - rng.random(n))))
+    assert INDEPENDENT.exchangeable and not asym.exchangeable
+    n = 200_000
+    d = np.tile([0.0, 1.0], (n, 1))
+    for law in (INDEPENDENT, asym):
+        w, kids = law.children(np.random.default_rng(4), d, math.radians(50), 2)
+        x = kids[:, :, 0]
+        checks = [(w * x * np.abs(x)).sum(1)]
+        if law is asym:
+            checks.append(w[:, 0] * x[:, 0])
+        else:  # not mirrored: the first child is always on the same side
+            assert np.all(x[:, 0] <= 0) or np.all(x[:, 0] >= 0)
+        for sample in checks:
+            se = sample.std(ddof=1) / math.sqrt(n)
+            assert abs(sample.mean()) < 5 * se, (law.name, sample.mean(), se)
+
+
 def test_cap_is_uniform_on_cap_in_3d():
     # P(cos theta > c) is linear in c on [cos theta_M, 1] for a uniform cap
     law = get_law("symmetric-uniform-cap")

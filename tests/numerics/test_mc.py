@@ -138,11 +138,11 @@ def test_statistics_on_a_benign_case():
 
 # seeds, workers, resume -------------------------------------------------------------
 def test_same_seed_same_numbers_any_workers_and_chunks(tmp_path):
-    # annealed: random streams are per 1024 samples, so chunks of 1024 on one worker and
-    # of 2048 on two workers must give the same numbers bit for bit
+    # annealed: random streams are per 4096 samples, so chunks of 4096 on one worker and
+    # of 8192 on two workers must give the same numbers bit for bit
     s = annealed(effects={"branching": "sample"})
-    a = run(s, 3000, seed=21, chunk=1024)
-    b = run(s, 3000, seed=21, chunk=2048, workers=2)
+    a = run(s, 10000, seed=21, chunk=4096)
+    b = run(s, 10000, seed=21, chunk=8192, workers=2)
     for k in a.data:
         np.testing.assert_array_equal(a.data[k], b.data[k])
     # frozen: one stream per sample
@@ -151,7 +151,7 @@ def test_same_seed_same_numbers_any_workers_and_chunks(tmp_path):
     b = run(f, 6, seed=22, chunk=3, workers=2)
     for k in a.data:
         np.testing.assert_array_equal(a.data[k], b.data[k])
-    with pytest.raises(ValueError, match="chunk must be a positive multiple of 1024"):
+    with pytest.raises(ValueError, match="chunk must be a positive multiple of 4096"):
         run(s, 3000, seed=21, chunk=50)
 
 
@@ -219,6 +219,6 @@ def test_dask_executor():
     distributed = pytest.importorskip("distributed")
     s = annealed()
     with distributed.Client(processes=False, n_workers=1, threads_per_worker=2) as client:
-        a = run(s, 2500, seed=5, chunk=1024, executor=client.get_executor())
-    b = run(s, 2500, seed=5, chunk=2048)
+        a = run(s, 9000, seed=5, chunk=4096, executor=client.get_executor())
+    b = run(s, 9000, seed=5, chunk=8192)
     np.testing.assert_array_equal(a.data["bottom_integral"], b.data["bottom_integral"])
