@@ -22,6 +22,11 @@ MODELS = {"annealed": ("annealed", ("geometry.width=500", "splitting.law=indepen
                                     "tallies.bottom_bins=100")),
           "frozen, merging": ("fig4", ()),
           "frozen, no merging": ("fig4", ("effects.merging=false",))}
+# Without merging the chains multiply and the cutoff takes over with depth: f_c = 1e-5 drops
+# 6-7 % of the force at h = 200, 1e-6 drops 0.9 % (about 1.4 s a sample on 2 workers, so
+# 100 samples); at h = 400 no reachable cutoff suffices (1e-5 drops 77 %), and the check
+# says so.
+NO_MERGING_CUTOFF = {200: ("effects.cutoff=1e-6",)}
 
 
 def _shape(per: np.ndarray, x: np.ndarray, h: float) -> np.ndarray:
@@ -57,6 +62,8 @@ def run(quick: bool, out) -> list[Check]:
         shapes, boots, runs = {}, {}, {}
         for name, (scene, ov) in MODELS.items():
             n = n_annealed if scene == "annealed" else n_frozen[name]
+            if name == "frozen, no merging" and h in NO_MERGING_CUTOFF:
+                ov, n = ov + NO_MERGING_CUTOFF[h], min(n, 100)
             r = simulate(scene, n, ov + (f"geometry.height={h}",))
             x = bottom_profile(r.data, r.scene)["x"]
             per = r.data["bottom_samples"]
