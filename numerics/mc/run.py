@@ -4,10 +4,9 @@ Randomness is fixed per *unit* of samples, not per chunk: unit ``j`` (one sample
 frozen medium, ``annealed.UNIT`` = 4096 samples of an annealed one) draws from
 ``SeedSequence(seed, spawn_key=(j,))`` (bit generator SFC64); a chunk (the unit of
 work and of checkpoints) is a whole number of units, and chunk results are reduced in
-order.  So the same seed
-gives the same numbers bit for bit whatever the number of workers and the chunk size.
-Each finished chunk is written at once (atomically), and ``resume`` runs only the
-chunks that are missing.
+order.  So the same seed gives the same numbers bit for bit whatever the number of
+workers and the chunk size.  Each finished chunk is written at once (atomically), and
+``resume`` runs only the chunks that are missing.
 """
 from __future__ import annotations
 
