@@ -100,9 +100,12 @@ class Grid:
                 cells.append(iz * self.nx + ix)
                 ids.append(np.arange(pos.shape[0]))
         cells, ids = np.concatenate(cells), np.concatenate(ids)
-        pairs = np.unique(np.stack([cells, ids], axis=1), axis=0)
-        self.start = np.searchsorted(pairs[:, 0], np.arange(self.nx * self.nz + 1)).astype(np.int64)
-        self.items = pairs[:, 1].astype(np.int64)
+        # distinct (cell, disc) pairs in (cell, disc) order, through one integer key:
+        # np.unique(..., axis=0) on the pairs took 6-10 % of a Figure 4 sample
+        n = max(pos.shape[0], 1)
+        key = np.unique(cells * n + ids)
+        self.start = np.searchsorted(key // n, np.arange(self.nx * self.nz + 1)).astype(np.int64)
+        self.items = (key % n).astype(np.int64)
 
 
 @numba.njit(cache=True)
