@@ -229,7 +229,12 @@ class Network:
         self.fc = scene.effects.cutoff if scene.effects.small_forces == "cutoff" else 0.0
         self.merging = scene.effects.merging
         self.source = source_rows(scene, rng)
-        self._capacity = 16 * (m + 1)
+        # chains are never reused, and a run that outgrows its arrays is rerun with twice
+        # the room (16 (m + 1) made a quarter of Figure 4's samples run twice).  With
+        # merging an update emits at most two chains, so sources + 2 max_events is enough;
+        # untouched room costs no memory (only alive and mark are cleared, 9 bytes a chain)
+        cap = scene.effects.max_events
+        self._capacity = int(min(2 * cap + self.source.shape[0] + 1, max(16 * (m + 1), 1 << 22)))
         self._state = None
 
     def settle(self, order_rng: np.random.Generator | None = None) -> tuple[bool, int]:
