@@ -232,9 +232,10 @@ class Network:
         # chains are never reused, and a run that outgrows its arrays is rerun with twice
         # the room (16 (m + 1) made a quarter of Figure 4's samples run twice).  With
         # merging an update emits at most two chains, so sources + 2 max_events is enough;
-        # untouched room costs no memory (only alive and mark are cleared, 9 bytes a chain)
+        # untouched room costs no memory, but alive and mark are cleared (9 bytes a chain),
+        # hence at most 256 (m + 1) to start with (small boxes)
         cap = scene.effects.max_events
-        self._capacity = int(min(2 * cap + self.source.shape[0] + 1, max(16 * (m + 1), 1 << 22)))
+        self._capacity = int(min(2 * cap + self.source.shape[0] + 1, 256 * (m + 1)))
         self._state = None
 
     def settle(self, order_rng: np.random.Generator | None = None) -> tuple[bool, int]:
