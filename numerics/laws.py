@@ -406,12 +406,8 @@ class PlanarLaw(SplitLaw):
         swapped = rho.subs({kernel.theta1: kernel.theta2, kernel.theta2: kernel.theta1}, simultaneous=True)
         return sp.simplify(rho - swapped) == 0
 
-    @property
-    def exchangeable(self) -> bool:
-        return self._exchangeable
-
     @cached_property
-    def _exchangeable(self) -> bool:
+    def exchangeable(self) -> bool:
         return self.is_symmetric()  # decided once: the engines draw pools all the time
 
     def integrands(self, dim: int) -> dict:

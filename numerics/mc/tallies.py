@@ -109,13 +109,13 @@ class ChunkTally:
         residual = self.vec["applied"] - self.vec["dropped"] - self.vec["roulette"] - self.vec["capped"]
         for j in range(self.walls.shape[1]):  # numpy's sum over a short middle axis is slow
             residual -= self.walls[:, j]
-        norm = _norm(self.vec["applied"])
+        norm = np.linalg.norm(self.vec["applied"], axis=1)
         out = {
             "applied": self.vec["applied"], "walls": self.walls,
             "dropped": self.vec["dropped"], "roulette": self.vec["roulette"],
             "capped_force": self.vec["capped"], "capped": self.capped_flag,
             "events": self.n_events,
-            "ledger_residual": _norm(residual) / np.where(norm > 0, norm, 1.0),
+            "ledger_residual": np.linalg.norm(residual, axis=1) / np.where(norm > 0, norm, 1.0),
             "ledger_residual_vec": residual,
         }
         # sums over samples are kept per unit of randomness (partials in a leading axis) and
@@ -221,11 +221,6 @@ def combine(chunks: list[dict]) -> dict:
         else:
             out[key] = np.concatenate([np.atleast_1d(v) for v in vals], axis=0)
     return out
-
-
-def _norm(v: np.ndarray) -> np.ndarray:
-    """Euclidean norm of each row of an (n, 2) or (n, 3) array."""
-    return np.sqrt(sum(v[:, j] * v[:, j] for j in range(v.shape[1])))
 
 
 def statistics(x: np.ndarray, seconds: float | None = None, cumulative_points: int = 10) -> dict:
