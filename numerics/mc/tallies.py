@@ -86,9 +86,6 @@ class ChunkTally:
     def dropped(self, sid, fn):
         self._vec("dropped", sid, fn)
 
-    def events(self, counts):
-        self.n_events += counts
-
     def track(self, sid, pos, dirs, f, ell, rng):
         """Track-length estimator on the field grid (2-D): the whole flight is scored at
         one uniformly drawn point of it, which is unbiased for every cell."""
