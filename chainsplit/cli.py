@@ -24,8 +24,8 @@ def _out_dir(path: str | None, default: str = "results") -> Path:
 
 # derive ---------------------------------------------------------------------
 def cmd_derive(args) -> int:
-    from theory import parse_dim
-    from theory.report import to_json
+    from chainsplit.theory import parse_dim
+    from chainsplit.theory.report import to_json
 
     try:
         dim = parse_dim(args.dim)
@@ -46,9 +46,9 @@ def cmd_derive(args) -> int:
 def _moments_record(args) -> dict:
     import mpmath as mp
 
-    from numerics.laws import check_dim, get_law
-    from numerics.moments import check_digits
-    from numerics.poisson import nu
+    from chainsplit.numerics.laws import check_dim, get_law
+    from chainsplit.numerics.moments import check_digits
+    from chainsplit.numerics.poisson import nu
 
     try:
         law = get_law(args.law)
@@ -100,7 +100,7 @@ def _add_law_options(p, law_default="symmetric-uniform-angle"):
 
 
 def cmd_plot_nu(args) -> int:
-    from paper_checks.fig6_poisson import plot_nu
+    from chainsplit.paper_checks.fig6_poisson import plot_nu
 
     try:
         dims = [int(x) for x in args.dims.split(",")]
@@ -116,8 +116,8 @@ def cmd_plot_nu(args) -> int:
 
 # simulate -------------------------------------------------------------------
 def cmd_simulate(args) -> int:
-    from numerics.mc.run import run
-    from numerics.mc.scene import SceneError, load
+    from chainsplit.numerics.mc.run import run
+    from chainsplit.numerics.mc.scene import SceneError, load
 
     try:
         scene = load(args.scene, args.set)
@@ -152,7 +152,7 @@ def cmd_simulate(args) -> int:
 
 # check ----------------------------------------------------------------------
 def cmd_check(args) -> int:
-    from paper_checks.report import run_all
+    from chainsplit.paper_checks.report import run_all
 
     out = _out_dir(args.out)
     say = (lambda m: print(m, file=sys.stderr)) if args.json else print
@@ -169,7 +169,7 @@ def cmd_check(args) -> int:
 def cmd_bench(args) -> int:
     out = _out_dir(args.out)
     if args.what == "accuracy":
-        from numerics import bench
+        from chainsplit.numerics import bench
 
         rows = bench.accuracy_table(quick=args.quick)
         files = bench.write_report(rows, out)
@@ -181,7 +181,7 @@ def cmd_bench(args) -> int:
         print((out / "bench_accuracy.md").read_text())
         print("wrote " + ", ".join(str(f) for f in files))
         return 0
-    from numerics.mc.bench import mc_bench, write_report
+    from chainsplit.numerics.mc.bench import mc_bench, write_report
 
     res = mc_bench(quick=args.quick)
     write_report(res, out / "bench_mc.md")
@@ -195,8 +195,8 @@ REPRODUCE_STEPS: list = []  # (name, callable(out_dir) -> str summary); extended
 
 def _write_derivation(out: Path, dim):
     """derivation[_D<dim>].md, .tex and .json in ``out``; returns (Derivation, suffix)."""
-    from theory import derive
-    from theory.report import to_json, to_latex, to_markdown
+    from chainsplit.theory import derive
+    from chainsplit.theory.report import to_json, to_latex, to_markdown
 
     d = derive(dim)
     suffix = "" if d.dim.free_symbols else f"_D{d.dim}"
@@ -213,14 +213,14 @@ def _step_derive(out: Path) -> str:
 
 
 def _step_plot_nu(out: Path) -> str:
-    from paper_checks.fig6_poisson import plot_nu
+    from chainsplit.paper_checks.fig6_poisson import plot_nu
 
     files = plot_nu(dims=[2, 3], laws=["symmetric-uniform-angle"], out=out / "fig6_poisson.png")
     return ", ".join(f.name for f in files)
 
 
 def _step_check(out: Path) -> str:
-    from paper_checks.report import run_all
+    from chainsplit.paper_checks.report import run_all
 
     checks = run_all(quick=True, out=out)
     return (f"{sum(c.status == 'PASS' for c in checks)} PASS, {sum(c.status == 'FAIL' for c in checks)} FAIL "
@@ -243,7 +243,10 @@ def cmd_reproduce(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from chainsplit import __version__
+
     p = argparse.ArgumentParser(prog="chainsplit", description=__doc__.splitlines()[0])
+    p.add_argument("--version", action="version", version=f"chainsplit {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
     d = sub.add_parser("derive", help="regenerate the symbolic derivation")

@@ -29,8 +29,8 @@ import numba
 import numpy as np
 import sympy as sp
 
-from theory import kernel
-from theory.indices import D as D_SYM
+from chainsplit.theory import kernel
+from chainsplit.theory.indices import D as D_SYM
 
 from .angles import Angle, parse_angle
 

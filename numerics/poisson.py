@@ -11,9 +11,9 @@ from functools import lru_cache
 import mpmath as mp
 import sympy as sp
 
-from theory import derive
-from theory.indices import D
-from theory.kernel import alpha, beta
+from chainsplit.theory import derive
+from chainsplit.theory.indices import D
+from chainsplit.theory.kernel import alpha, beta
 
 from .moments import Moments, moments
 
@@ -64,8 +64,8 @@ def nu(law, theta_max, dim: int = 2, digits: int = 15) -> PoissonResult:
 
 @lru_cache(maxsize=None)
 def _confined_function():
-    from theory.elasticity import confined_ratio as k0
-    from theory.kernel import a0, a2
+    from chainsplit.theory.elasticity import confined_ratio as k0
+    from chainsplit.theory.kernel import a0, a2
     return sp.lambdify((D, a0, a2), k0(), "mpmath")
 
 

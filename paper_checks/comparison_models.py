@@ -6,7 +6,7 @@ import math
 import numpy as np
 from scipy import special
 
-from numerics.mc.tallies import bottom_profile
+from chainsplit.numerics.mc.tallies import bottom_profile
 
 from .common import Check, elastic, plt, profile_width, verdict
 from .fig5_width import widths

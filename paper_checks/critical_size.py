@@ -1,7 +1,7 @@
 """Where the annealed branching becomes supercritical, as a function of width and theta_M."""
 from __future__ import annotations
 
-from numerics.mc.scene import from_dict
+from chainsplit.numerics.mc.scene import from_dict
 
 from .common import Check, verdict
 from .simulations import run_saved

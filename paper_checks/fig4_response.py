@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from numerics.mc.tallies import bottom_profile
+from chainsplit.numerics.mc.tallies import bottom_profile
 
 from .common import Check, plt, verdict
 from .simulations import simulate

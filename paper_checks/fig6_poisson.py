@@ -10,9 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
-from numerics.fastpath import nu_curve
-from numerics.laws import check_dim, get_law
-from numerics.poisson import limit_function
+from chainsplit.numerics.fastpath import nu_curve
+from chainsplit.numerics.laws import check_dim, get_law
+from chainsplit.numerics.poisson import limit_function
 
 _STYLES = {2: "-", 3: "--", 4: ":", 5: "-."}
 

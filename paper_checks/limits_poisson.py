@@ -6,8 +6,8 @@ import math
 import mpmath as mp
 import numpy as np
 
-from numerics.fastpath import nu_curve
-from numerics.poisson import nu
+from chainsplit.numerics.fastpath import nu_curve
+from chainsplit.numerics.poisson import nu
 
 from .common import Check, verdict
 from .fig6_poisson import plot_nu

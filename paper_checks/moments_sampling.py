@@ -5,8 +5,8 @@ import math
 
 import numpy as np
 
-from numerics.laws import LAWS
-from numerics.moments import moments
+from chainsplit.numerics.laws import LAWS
+from chainsplit.numerics.moments import moments
 
 from .common import Check, verdict
 

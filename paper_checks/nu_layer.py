@@ -22,8 +22,8 @@ import math
 
 import numpy as np
 
-from numerics.mc.scene import from_dict
-from numerics.poisson import confined_ratio
+from chainsplit.numerics.mc.scene import from_dict
+from chainsplit.numerics.poisson import confined_ratio
 
 from .common import Check, plt, verdict
 from .simulations import run_saved

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from numerics.mc.tallies import bottom_profile
+from chainsplit.numerics.mc.tallies import bottom_profile
 
 from .common import Check, elastic, plt, profile_width, verdict
 from .simulations import simulate

@@ -12,8 +12,8 @@ import json
 from functools import lru_cache
 from pathlib import Path
 
-from numerics.mc.run import RunResult, run
-from numerics.mc.scene import Scene, load
+from chainsplit.numerics.mc.run import RunResult, run
+from chainsplit.numerics.mc.scene import Scene, load
 
 BASE_SEED = 20011
 STORE: dict = {"dir": None}

@@ -13,9 +13,9 @@ import math
 
 import numpy as np
 
-from numerics.mc.scene import from_dict
-from numerics.moments import moments
-from numerics.poisson import nu
+from chainsplit.numerics.mc.scene import from_dict
+from chainsplit.numerics.moments import moments
+from chainsplit.numerics.poisson import nu
 
 from .common import Check, verdict
 from .simulations import run_saved

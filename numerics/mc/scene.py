@@ -232,7 +232,7 @@ def load(scene: str | Path, overrides: list[str] | None = None) -> Scene:
     if p.suffix != ".toml" and not p.exists():
         if scene not in SHIPPED:
             raise SceneError(f"scene {scene!r} is neither a file nor a shipped scene ({', '.join(SHIPPED)})")
-        text = resources.files("numerics.mc").joinpath(f"scenes/{scene}.toml").read_text()
+        text = resources.files("chainsplit.numerics.mc").joinpath(f"scenes/{scene}.toml").read_text()
         name = str(scene)
     else:
         if not p.exists():

@@ -4,7 +4,7 @@ import math
 import mpmath as mp
 import pytest
 
-from numerics.angles import parse_angle
+from chainsplit.numerics.angles import parse_angle
 
 
 @pytest.mark.parametrize("text,value", [("30deg", math.pi / 6), ("30 deg", math.pi / 6), ("0.5", 0.5),

@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from numerics.laws import LAWS, get_law, symmetric_law
-from numerics.moments import moments
+from chainsplit.numerics.laws import LAWS, get_law, symmetric_law
+from chainsplit.numerics.moments import moments
 
 
 @pytest.mark.parametrize("name", sorted(LAWS))
@@ -48,8 +48,8 @@ def test_split_plane_isotropic_in_2d():
     # an asymmetric law (density ~ theta_1) the first child alone must average to 0 too,
     # which fails without the mirror (by over 100 standard errors, tried by hand).
     # Tolerance: 5 standard errors.
-    from numerics.laws import INDEPENDENT, PlanarLaw
-    from theory import kernel
+    from chainsplit.numerics.laws import INDEPENDENT, PlanarLaw
+    from chainsplit.theory import kernel
 
     asym = PlanarLaw("asym", density=kernel.theta1,
                      sampler=lambda rng, n, tm: (tm * np.sqrt(1 - rng.random(n)), tm * (1 - rng.random(n))))

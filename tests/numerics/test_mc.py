@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from chainsplit.cli import main
-from numerics.mc.run import run
-from numerics.mc.scene import SceneError, from_dict, load
-from numerics.mc.tallies import statistics
+from chainsplit.numerics.mc.run import run
+from chainsplit.numerics.mc.scene import SceneError, from_dict, load
+from chainsplit.numerics.mc.tallies import statistics
 
 
 def annealed(**sections):
@@ -180,7 +180,7 @@ def test_frozen_network_types_and_order_report():
 
 
 def test_frozen_uniform_load_and_fields():
-    from numerics.mc.frozen import Network, place_defects, source_rows
+    from chainsplit.numerics.mc.frozen import Network, place_defects, source_rows
     s = frozen(h=40.0)
     s.source.kind, s.source.spacing = "uniform", 6.0
     s.tallies.fields = True
@@ -198,7 +198,7 @@ def test_frozen_uniform_load_and_fields():
     assert net.settle()[0]
     ch = net.chains()
     fl = np.sum(ch[:, 2] * np.hypot(ch[:, 7] - ch[:, 5], ch[:, 8] - ch[:, 6]))
-    from numerics.mc.tallies import ChunkTally
+    from chainsplit.numerics.mc.tallies import ChunkTally
     t = ChunkTally(s, 1)
     seg = ch[:, 7:9] - ch[:, 5:7]
     t.track(np.zeros(ch.shape[0], int), ch[:, 5:7], ch[:, 3:5], ch[:, 2], np.hypot(seg[:, 0], seg[:, 1]), rng)

@@ -5,10 +5,10 @@ import mpmath as mp
 import numpy as np
 import pytest
 
-from numerics.fastpath import nu_curve
-from numerics.laws import symmetric_law
-from numerics.moments import moments
-from numerics.poisson import nu
+from chainsplit.numerics.fastpath import nu_curve
+from chainsplit.numerics.laws import symmetric_law
+from chainsplit.numerics.moments import moments
+from chainsplit.numerics.poisson import nu
 
 from . import references as ref
 
@@ -24,7 +24,7 @@ def _close(x, y, digits):
 
 def _exact(text):
     # the reference needs the exact angle; sympy evaluates 'pi/2 - 1e-15' exactly
-    from numerics.angles import parse_angle
+    from chainsplit.numerics.angles import parse_angle
     return parse_angle(text).mpf(400)
 
 

@@ -7,8 +7,8 @@ import pytest
 import sympy as sp
 
 from chainsplit.cli import main
-from theory import derive, parse_dim
-from theory.report import to_json_dict, to_latex, to_markdown
+from chainsplit.theory import derive, parse_dim
+from chainsplit.theory.report import to_json_dict, to_latex, to_markdown
 
 
 def test_cached():

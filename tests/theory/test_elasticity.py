@@ -4,10 +4,10 @@ import random
 import pytest
 import sympy as sp
 
-from theory import components, elasticity as el
-from theory.hierarchy import S
-from theory.indices import D
-from theory.kernel import a0, a2, alpha, beta
+from chainsplit.theory import components, elasticity as el
+from chainsplit.theory.hierarchy import S
+from chainsplit.theory.indices import D
+from chainsplit.theory.kernel import a0, a2, alpha, beta
 
 
 def test_poisson_equals_paper_formula():

@@ -1,10 +1,10 @@
 """The moment hierarchy of the Schwarzschild-Milne equation and its closure."""
 import sympy as sp
 
-from theory import hierarchy as h
-from theory import kernel
-from theory.hierarchy import S
-from theory.indices import D
+from chainsplit.theory import hierarchy as h
+from chainsplit.theory import kernel
+from chainsplit.theory.hierarchy import S
+from chainsplit.theory.indices import D
 
 
 def test_zeroth_moment():

@@ -5,8 +5,8 @@ import mpmath as mp
 import pytest
 import sympy as sp
 
-from theory import components, kernel
-from theory.indices import D
+from chainsplit.theory import components, kernel
+from chainsplit.theory.indices import D
 
 SPLITS = [kernel.symmetric_split, kernel.independent_split]
 

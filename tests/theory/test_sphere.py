@@ -4,8 +4,8 @@ from itertools import combinations_with_replacement
 import pytest
 import sympy as sp
 
-from theory import components, sphere
-from theory.indices import D, component
+from chainsplit.theory import components, sphere
+from chainsplit.theory.indices import D, component
 
 
 @pytest.mark.parametrize("k", [0, 1, 2, 3, 4])
