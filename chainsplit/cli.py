@@ -46,8 +46,8 @@ def cmd_derive(args) -> int:
 def _moments_record(args) -> dict:
     import mpmath as mp
 
-    from chainsplit.numerics.laws import check_dim, get_law
-    from chainsplit.numerics.moments import check_digits
+    from chainsplit.numerics.laws import get_law
+    from chainsplit.numerics.validate import check_digits, check_dim
     from chainsplit.numerics.poisson import nu
 
     try:

@@ -65,10 +65,10 @@ def _closed_uniform_angle(th: np.ndarray) -> np.ndarray:
 def _naive_integrands(law):
     """alpha, beta integrands in the plain angles (no change of variable)."""
     if law.name == "independent-angles":
-        I = law.integrands(2)["all_s"][1]
-        return lambda t1, t2: I(t1, t2, 1.0)  # theta_M = 1 scaling: plain angles
+        f = law.integrands(2).all_s.np
+        return lambda t1, t2: f(t1, t2, 1.0)  # theta_M = 1 scaling: plain angles
     I = law.integrands(2)
-    return I["alpha"][1], I["beta"][1]
+    return I.alpha.np, I.beta.np
 
 
 def accuracy_table(quick: bool = False) -> list[Row]:

@@ -1,38 +1,36 @@
 """Double-precision nu(theta_M) for whole curves: vectorized Gauss-Legendre in numpy.
 
-The same integrands and the same changes of variable as the mpmath path
-(``moments.py``), evaluated for an array of theta_M at once with fixed node counts.
-theta_M near pi/2 is handled through ``delta = pi/2 - theta_M`` computed in
-double-double (``PIO2_HI - theta + PIO2_LO``), so that theta_M = pi/2 - 1e-15 given as
-a float keeps its distance to pi/2 to full relative precision.
+The same integrands (``integrands.py``) and the same panels (``panels.py``) as the
+mpmath path, each panel integrated with a fixed number of nodes; theta_M values whose
+plans have the same shape are evaluated side by side.  theta_M near pi/2 is handled
+through ``delta = pi/2 - theta_M`` computed in double-double (``PIO2_HI - theta +
+PIO2_LO``), so that theta_M = pi/2 - 1e-15 given as a float keeps its distance to pi/2 to
+full relative precision.
 """
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 import numpy as np
 
 from .gauss import np_nodes
-from .laws import PlanarLaw, SymmetricLaw, check_dim, get_law
-from .moments import CORNER_DELTA, X_LOG
+from .laws import SymmetricLaw, get_law
+from .panels import ALPHA, BETA, NORM, planar_plan, signature, symmetric_plan
 from .poisson import limit_function, nu_function
+from .validate import check_dim
+
+__all__ = ["complement", "nu_curve"]
 
 PIO2_HI = 1.5707963267948966          # float(pi/2)
 PIO2_LO = 6.123233995736766e-17        # pi/2 - PIO2_HI
-QUARTER = np.pi / 4
+QUARTER = math.pi / 4
+_PARTS = (NORM, ALPHA, BETA)
 
 
 def complement(theta: np.ndarray) -> np.ndarray:
     """pi/2 - theta without losing the low bits of pi/2 (double-double)."""
     return (PIO2_HI - theta) + PIO2_LO
-
-
-def _gl(f, a, b, n):
-    """sum_j w_j f(x_j) on panels [a_i, b_i] (arrays of shape (m,)) with n nodes."""
-    x, w = np_nodes(n)
-    a, b = np.asarray(a, float)[:, None], np.asarray(b, float)[:, None]
-    h = b - a
-    return np.sum(f(a + h * x) * (h * w), axis=1)
 
 
 def nu_curve(law, theta_max, dim: int = 2, nodes: int = 24) -> np.ndarray:
@@ -52,8 +50,22 @@ def nu_curve(law, theta_max, dim: int = 2, nodes: int = 24) -> np.ndarray:
         bad = th[~np.isfinite(th) | (th < 0) | (th > PIO2_HI)][0]
         raise ValueError(f"theta_max must be in [0, pi/2] rad, got {bad!r}")
     check_dim(dim, "dim", law.min_dim, law.max_dim)
-    a, b, div = (_symmetric if isinstance(law, SymmetricLaw) else _planar)(law, th, dim, nodes)
-    out = nu_function("numpy")(dim, a, b)
+    delta = complement(th)
+    alpha, beta = np.empty_like(th), np.empty_like(th)
+    symmetric = isinstance(law, SymmetricLaw)
+    diverges = symmetric and law.diverges_at_half_pi(dim)
+    plans = [symmetric_plan(t, d, QUARTER, diverges) if symmetric else planar_plan(t, d)
+             for t, d in zip(th, delta)]
+    groups: dict = {}
+    for i, p in enumerate(plans):
+        groups.setdefault(signature(p), []).append(i)
+    evaluate = _symmetric if symmetric else _planar
+    for idx in groups.values():
+        idx = np.array(idx)
+        a, b = evaluate(law, dim, th[idx], delta[idx], [plans[i] for i in idx], nodes)
+        alpha[idx], beta[idx] = a, b
+    out = nu_function("numpy")(dim, alpha, beta)
+    div = ~np.isfinite(alpha)
     if np.any(div):
         out = np.where(div, _strong(dim), out)
     return out
@@ -64,127 +76,71 @@ def _strong(dim: int) -> float:
     return float(limit_function("strong")(dim))
 
 
-_QUARTER_CACHE: dict = {}
+def _gl(f, lo, hi, n):
+    """sum_j w_j f(x_j) on the panels [lo_i, hi_i] (arrays of shape (m,)) with n nodes."""
+    x, w = np_nodes(n)
+    lo, hi = np.asarray(lo, float)[:, None], np.asarray(hi, float)[:, None]
+    h = hi - lo
+    return np.sum(f(lo + h * x) * (h * w), axis=1)
 
 
-def _first_quarter(law: SymmetricLaw, dim: int, n: int) -> tuple[float, float, float]:
-    """Normalization, alpha and beta integrals on [0, pi/4]: the same for every
-    theta_M > pi/4, so computed once per (law, dim, nodes)."""
-    key = (law.name, law.density, dim, n)
-    if key not in _QUARTER_CACHE:
-        I = {k: v[1] for k, v in law.integrands(dim).items()}
-        rho_t = lambda x: np.broadcast_to(I["rho"](x), x.shape)  # noqa: E731
-        _QUARTER_CACHE[key] = tuple(float(_gl(g, [0.0], [QUARTER], n)[0]) for g in (
-            rho_t, lambda x: rho_t(x) * I["alpha"](x), lambda x: rho_t(x) * I["beta"](x)))
-    return _QUARTER_CACHE[key]
+def _ends(plans, k):
+    return np.array([p[k].lo for p in plans], float), np.array([p[k].hi for p in plans], float)
 
 
-def _symmetric(law: SymmetricLaw, th, dim, n):
-    I = {k: v[1] for k, v in law.integrands(dim).items()}
-    alpha, beta = np.empty_like(th), np.empty_like(th)
-    small = th <= QUARTER
-    if np.any(small):
-        t, w = np_nodes(n)
-        tm = th[small][:, None]
-        rho = np.broadcast_to(I["rho_s"](t[None, :], tm), (tm.shape[0], n))
-        z = rho @ w
-        ga, gb = I["alpha_beta_s"](t[None, :], tm)
-        alpha[small] = (rho * ga) @ w / z
-        beta[small] = (rho * gb) @ w / z
-    big = ~small
-    div = np.zeros(th.shape, bool)
-    if np.any(big):
-        d = complement(th[big])
-        one = np.ones(1)
-        rho_u = lambda x: np.broadcast_to(I["rho_u"](x), x.shape)  # noqa: E731
-        z1, a1, b1 = _first_quarter(law, dim, n)
-        z2 = _gl(rho_u, d, QUARTER * np.ones_like(d), n)
-        b2 = _gl(lambda x: rho_u(x) * I["beta_u"](x), d, QUARTER * np.ones_like(d), n)
-        # alpha near pi/2 in s = log u; two panels, split at s = -3, keep the zero of
-        # sin(u) at u = pi (s = log pi) away from the long panel
-        with np.errstate(divide="ignore"):
-            ld = np.log(d)
-        def g(s):
-            x = np.exp(s)
-            return rho_u(x) * I["alpha_u"](x) * x
-        mid = np.minimum(-3.0, np.log(QUARTER))
-        pos = d > 0
-        a2 = np.full(d.shape, np.inf)
-        if np.any(pos):
-            lo = ld[pos]
-            m = np.maximum(lo, mid)
-            a2p = _gl(g, m, np.log(QUARTER) * one.repeat(lo.size), n)
-            long_ = lo < mid
-            if np.any(long_):
-                a2p[long_] += _gl(g, lo[long_], mid * one.repeat(long_.sum()), n)
-            a2[pos] = a2p
-        zero = ~pos
-        if np.any(zero) and not law.diverges_at_half_pi(dim):
-            x, w = np_nodes(4 * n)
-            a2[zero] = np.sum(rho_u(x * QUARTER) * I["alpha_u"](x * QUARTER) * w) * QUARTER
-        div_b = ~np.isfinite(a2)
-        z = z1 + z2
-        alpha[big] = (a1 + a2) / z
-        beta[big] = (b1 + b2) / z
-        div[big] = div_b
-    return alpha, beta, div
+def _symmetric(law, dim, th, delta, plans, n):
+    I = law.integrands(dim)
+    tm = th[:, None]
+
+    def integrand(chart, part):
+        if chart == "scaled":
+            rho, g = I.rho_s.np, {ALPHA: I.alpha_s.np, BETA: I.beta_s.np}.get(part)
+            return (lambda t: _full(rho(t, tm), t)) if g is None else (lambda t: _full(rho(t, tm) * g(t, tm), t))
+        if chart == "log_u":
+            return lambda s: _full(I.rho_u.np(np.exp(s)) * I.alpha_u.np(np.exp(s)) * np.exp(s), s)
+        rho, alpha, beta = (I.rho, I.alpha, I.beta) if chart == "theta" else (I.rho_u, I.alpha_u, I.beta_u)
+        g = {ALPHA: alpha.np, BETA: beta.np}.get(part)
+        return (lambda x: _full(rho.np(x), x)) if g is None else (lambda x: _full(rho.np(x) * g(x), x))
+
+    tot = {p: np.zeros(th.shape) for p in _PARTS}
+    for k, panel in enumerate(plans[0]):
+        lo, hi = _ends(plans, k)
+        for part in panel.parts:
+            tot[part] += _gl(integrand(panel.chart, part), lo, hi, 4 * n if panel.singular else n)
+    if not any(ALPHA in p.parts for p in plans[0]):
+        tot[ALPHA][:] = np.inf  # a0 diverges at pi/2
+    return tot[ALPHA] / tot[NORM], tot[BETA] / tot[NORM]
 
 
-def _planar(law: PlanarLaw, th, dim, n):
-    I = {k: v[1] for k, v in law.integrands(dim).items()}
-    alpha, beta = np.empty_like(th), np.empty_like(th)
+def _full(v, x):
+    return np.broadcast_to(v, x.shape)
+
+
+def _planar(law, dim, th, delta, plans, n):
+    I = law.integrands(dim)
     x, w = np_nodes(n)
     W = np.outer(w, w)
-    d_all = complement(th)
-    plain = d_all >= CORNER_DELTA
-    if np.any(plain):
-        tm = th[plain][:, None, None]
+    if plans[0][0].chart == "scaled":
+        tm = th[:, None, None]
         z, a, b = (np.broadcast_to(v, (tm.shape[0], n, n))
-                   for v in I["all_s"](x[None, :, None], x[None, None, :], tm))
+                   for v in I.all_s.np(x[None, :, None], x[None, None, :], tm))
         z = np.sum(z * W, axis=(1, 2))
-        alpha[plain] = np.sum(a * W, axis=(1, 2)) / z
-        beta[plain] = np.sum(b * W, axis=(1, 2)) / z
-    corner = ~plain
-    if np.any(corner):
-        d = d_all[corner][:, None, None]
-        tm = th[corner][:, None, None]
-        sym = law.is_symmetric()
-        s = x[None, :, None]
-
-        def ray(xx, jac):
-            uf, un = d + xx, d + xx * s
-            v1 = I["all_u"](uf, un)
-            v2 = v1 if sym else I["all_u"](un, uf)
-            return [np.broadcast_to(jac * (p + q), np.broadcast_shapes(xx.shape, s.shape))
-                    for p, q in zip(v1, v2)]
-
-        tot = [0.0, 0.0, 0.0]
-
-        def add(lo, hi, logmap):
-            h = (hi - lo)
-            xx = lo + h * x[None, None, :]
-            pts = np.exp(xx) if logmap else xx
-            jac = pts * (pts if logmap else 1.0)
-            vals = ray(pts, jac)
-            for k in range(3):
-                tot[k] = tot[k] + np.sum(vals[k] * W[None] * h, axis=(1, 2))
-
-        xlog = np.maximum(float(X_LOG), d)
-        zero = d == 0
-        # [0, delta] (or [0, theta_M] when delta = 0) and [X_LOG, theta_M] linear
-        add(np.zeros_like(d), np.where(zero, tm, np.minimum(d, tm)), False)
-        far = (~zero) & (xlog < tm)
-        add(np.where(far, xlog, tm), tm, False)
-        with np.errstate(divide="ignore"):
-            lo = np.where(zero, 0.0, np.log(np.where(zero, 1.0, d)))
-        hi = np.log(xlog)
-        # log panels of at most 3 e-folds, as many as the widest needs
-        npan = int(np.ceil(np.max(np.where(zero, 0.0, hi - lo)) / 3.0)) if np.any(~zero) else 0
-        for k in range(npan):
-            a_ = np.where(zero, 0.0, lo + (hi - lo) * k / npan)
-            b_ = np.where(zero, 0.0, lo + (hi - lo) * (k + 1) / npan)
-            add(a_, b_, True)
-        z, a, b = tot
-        alpha[corner] = a / z
-        beta[corner] = b / z
-    return alpha, beta, np.zeros(th.shape, bool)
+        return np.sum(a * W, axis=(1, 2)) / z, np.sum(b * W, axis=(1, 2)) / z
+    d = delta[:, None, None]
+    sym = law.is_symmetric()
+    s = x[None, :, None]
+    tot = [0.0, 0.0, 0.0]
+    for k, panel in enumerate(plans[0]):
+        lo, hi = (v[:, None, None] for v in _ends(plans, k))
+        h = hi - lo
+        q = lo + h * x[None, None, :]
+        pts = np.exp(q) if panel.chart == "corner_log" else q
+        jac = pts * (pts if panel.chart == "corner_log" else 1.0)
+        uf, un = d + pts, d + pts * s
+        v1 = I.all_u.np(uf, un)
+        v2 = v1 if sym else I.all_u.np(un, uf)
+        shape = np.broadcast_shapes(pts.shape, s.shape)
+        for j in range(3):
+            tot[j] = tot[j] + np.sum(np.broadcast_to(jac * (v1[j] + v2[j]), shape) * W[None] * h, axis=(1, 2))
+    z, a, b = tot
+    return a / z, b / z

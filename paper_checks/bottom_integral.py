@@ -2,18 +2,19 @@
 from __future__ import annotations
 
 from .common import Check, verdict
-from .simulations import simulate
+from .simulations import Context
 
 
 def _row(res):
     st = res.summary()["bottom_integral_stats"]
-    top = res.data["walls"][:, 0, -1].mean()
-    side = abs(res.data["walls"][:, 2, 0].mean()) + abs(res.data["walls"][:, 3, 0].mean())
-    dropped = res.data["dropped"][:, -1].mean()
+    top = res.wall_force("top").mean[-1]
+    side = abs(res.wall_force("left").mean[0]) + abs(res.wall_force("right").mean[0])
+    dropped = res.dropped_force().mean[-1]
     return st["mean"], st["se"], float(top), float(side), float(dropped)
 
 
-def run(quick: bool, out) -> list[Check]:
+def run(ctx: Context) -> list[Check]:
+    quick = ctx.quick
     n = 24 if quick else 1000
     # overrides spelled as in the Figure 4, Figure 5 and response checks, so that the
     # cached runs are shared
@@ -32,7 +33,7 @@ def run(quick: bool, out) -> list[Check]:
                      ("frozen, merging, 2w = 1000", "fig4", ("geometry.width=1000",), 400)]
     rows = []
     for label, scene, ov, k in variants:
-        r = simulate(scene, k, ov)
+        r = ctx.runs.shipped(scene, k, ov)
         rows.append((label, r.samples) + _row(r))
     m, se = rows[0][2], rows[0][3]
     detail = "; ".join(f"{lab} ({k} samples): {a:.3f}+-{e:.3f} [top n_z sum {t:.3f}, sides |f_x| {s:.3f}, "

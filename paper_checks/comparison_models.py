@@ -6,8 +6,7 @@ import math
 import numpy as np
 from scipy import special
 
-from chainsplit.numerics.mc.tallies import bottom_profile
-
+from .simulations import Context
 from .common import Check, elastic, plt, profile_width, verdict
 from .fig5_width import widths
 
@@ -57,7 +56,7 @@ def profiles(rows, c0: float, Dd: float, path) -> None:
     p = plt()
     fig, axes = p.subplots(1, len(rows), figsize=(3.6 * len(rows), 3.6), squeeze=False, sharey=True)
     for ax, (h, _, _, r) in zip(axes[0], rows):
-        prof = bottom_profile(r.data, r.scene)
+        prof = r.profile()
         x, g = prof["x"], prof["G"]
         win = np.abs(x) <= 3 * h
         xw, dx = x[win], x[1] - x[0]
@@ -84,8 +83,9 @@ def profiles(rows, c0: float, Dd: float, path) -> None:
     p.close(fig)
 
 
-def run(quick: bool, out) -> list[Check]:
-    rows = widths(quick)
+def run(ctx: Context) -> list[Check]:
+    out = ctx.out
+    rows = widths(ctx)
     hs = np.array([r[0] for r in rows], float)
     ws = np.array([r[1] for r in rows])
     es = np.array([r[2] for r in rows])

@@ -4,7 +4,7 @@ from __future__ import annotations
 from chainsplit.numerics.mc.scene import from_dict
 
 from .common import Check, verdict
-from .simulations import run_saved
+from .simulations import Context
 
 
 def scene(width, height, theta):
@@ -15,13 +15,14 @@ def scene(width, height, theta):
                                   "branching": "sample", "max_events": 200000}}, "critical")
 
 
-def run(quick: bool, out) -> list[Check]:
+def run(ctx: Context) -> list[Check]:
+    quick = ctx.quick
     n = 4096 if quick else 65536
     widths = (100, 400, 1600, 6400) if quick else (100, 200, 400, 800, 1600, 3200, 6400, 12800)
     rows = []
     for theta in ("30deg", "60deg"):
         for w in widths:
-            r = run_saved(scene(w, 100, theta), n, 31)
+            r = ctx.runs.run(scene(w, 100, theta), n, 31)
             st = r.summary()["bottom_integral_stats"]
             rows.append((theta, w, st["mean"], st["se"], st.get("tail_slope", float("inf")), st["vov"],
                          st["trustworthy"], r.summary()["capped_samples"]))

@@ -4,17 +4,19 @@ from __future__ import annotations
 import numpy as np
 
 from .common import Check, plt, verdict
-from .simulations import simulate
+from .simulations import Context
 
 
-def run(quick: bool, out) -> list[Check]:
-    r = simulate("fig3", 1, workers=1)
-    ch, defects, types = r.data["network_chains"], r.data["network_defects"], r.data["network_types"]
+def run(ctx: Context) -> list[Check]:
+    out = ctx.out
+    r = ctx.runs.shipped("fig3", 1, workers=1)
+    net = r.network()
+    ch, defects, types = net["chains"], net["defects"], net["types"]
     p = plt()
     fig, ax = p.subplots(figsize=(7.5, 5.2))
     ax.plot(defects[:, 0], defects[:, 1], ".", ms=1.5, color="0.6")
-    big = ch[:, 2] >= 0.01
-    for x0, z0, x1, z1, f in zip(ch[big, 5], ch[big, 6], ch[big, 7], ch[big, 8], ch[big, 2]):
+    big = ch["force"] >= 0.01
+    for x0, z0, x1, z1, f in zip(*(ch[c][big] for c in ("x0", "z0", "x1", "z1", "force"))):
         ax.plot([x0, x1], [z0, z1], "k-", lw=0.3 + 3.0 * f, solid_capstyle="round")
     ax.set_xlim(-150, 150)
     ax.set_ylim(200, 0)
@@ -31,4 +33,4 @@ def run(quick: bool, out) -> list[Check]:
                   "picture", f"{n_split} split, {n_merge} merge defects, {int(np.sum(big))} chains drawn",
                   "", verdict(n_split > 0 and n_merge > 0), "both processes present",
                   "qualitative figure; ledger closes to "
-                  f"{float(r.data['ledger_residual'].max()):.1e}", figures=[path])]
+                  f"{float(r.per_sample('ledger_residual').max()):.1e}", figures=[path])]

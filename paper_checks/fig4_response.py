@@ -5,10 +5,8 @@ import math
 
 import numpy as np
 
-from chainsplit.numerics.mc.tallies import bottom_profile
-
 from .common import Check, plt, verdict
-from .simulations import simulate
+from .simulations import Context
 
 HEIGHTS_QUICK = (20, 50, 100, 200)
 HEIGHTS_FULL = (20, 50, 100, 200, 400)
@@ -16,11 +14,10 @@ HEIGHTS_FULL = (20, 50, 100, 200, 400)
 
 def dip(res, h: float, rng) -> tuple[float, float]:
     """G(0) / G(+-h tan 30deg) (averaged over both sides) and its bootstrap error."""
-    prof = bottom_profile(res.data, res.scene)
-    x = prof["x"]
+    x = res.profile()["x"]
     c = np.abs(x) <= max(0.08 * h, 5.0)
     pk = np.abs(np.abs(x) - h * math.tan(math.radians(30))) <= max(0.08 * h, 5.0)
-    per = res.data["bottom_samples"]
+    per = res.bottom_samples()
 
     def ratio(rows):
         m = rows.mean(axis=0)
@@ -30,15 +27,16 @@ def dip(res, h: float, rng) -> tuple[float, float]:
     return float(ratio(per)), float(np.std(boot))
 
 
-def run(quick: bool, out) -> list[Check]:
+def run(ctx: Context) -> list[Check]:
+    quick, out = ctx.quick, ctx.out
     hs, n = (HEIGHTS_QUICK, 40) if quick else (HEIGHTS_FULL, 1000)
     rng = np.random.default_rng(4)
     p = plt()
     fig, ax = p.subplots(figsize=(7, 4.5))
     rows, merged_at = [], None
     for h in hs:
-        r = simulate("fig4", n, (f"geometry.height={h}",))
-        prof = bottom_profile(r.data, r.scene)
+        r = ctx.runs.shipped("fig4", n, (f"geometry.height={h}",))
+        prof = r.profile()
         ax.plot(prof["x"] / h, prof["G"] * h, label=f"h = {h}")
         d, e = dip(r, h, rng)
         rows.append((h, d, e))

@@ -5,10 +5,8 @@ import math
 
 import numpy as np
 
-from chainsplit.numerics.mc.tallies import bottom_profile
-
 from .common import Check, elastic, plt, profile_width, verdict
-from .simulations import simulate
+from .simulations import Context
 
 HEIGHTS_QUICK = (50, 100, 200)
 #: h = 800 is left out: at f_c = 1e-5 its samples do not settle (12 of 12 at a cap of 3e6
@@ -16,15 +14,15 @@ HEIGHTS_QUICK = (50, 100, 200)
 HEIGHTS_FULL = (50, 100, 200, 400)
 
 
-def widths(quick: bool):
+def widths(ctx: Context):
     """(h, rms width, bootstrap error, RunResult) for each h."""
-    hs, n = (HEIGHTS_QUICK, 8) if quick else (HEIGHTS_FULL, 100)
+    hs, n = (HEIGHTS_QUICK, 8) if ctx.quick else (HEIGHTS_FULL, 100)
     rng = np.random.default_rng(5)
     rows = []
     for h in hs:
-        r = simulate("fig5", n, (f"geometry.height={h}",))
-        x = bottom_profile(r.data, r.scene)["x"]
-        per = r.data["bottom_samples"]
+        r = ctx.runs.shipped("fig5", n, (f"geometry.height={h}",))
+        x = r.profile()["x"]
+        per = r.bottom_samples()
         win = np.abs(x) <= 3 * h  # window: the far tails hold few, noisy chains
         wfun = lambda rows_: profile_width(x[win], rows_.mean(axis=0)[win])  # noqa: E731
         boot = [wfun(per[rng.integers(0, per.shape[0], per.shape[0])]) for _ in range(200)]
@@ -37,8 +35,9 @@ def _window_width(g, x, h):
     return profile_width(x[win], g[win])
 
 
-def run(quick: bool, out) -> list[Check]:
-    rows = widths(quick)
+def run(ctx: Context) -> list[Check]:
+    out = ctx.out
+    rows = widths(ctx)
     hs = np.array([r[0] for r in rows], float)
     ws = np.array([r[1] for r in rows])
     es = np.array([r[2] for r in rows])
@@ -49,7 +48,7 @@ def run(quick: bool, out) -> list[Check]:
     slope_err = math.sqrt(cov[0, 0])
     # shape at the largest h
     h, _, _, r = rows[-1]
-    prof = bottom_profile(r.data, r.scene)
+    prof = r.profile()
     x, g = prof["x"], prof["G"]
     win = np.abs(x) <= 3 * h
     dx = x[1] - x[0]

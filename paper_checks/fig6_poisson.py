@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from chainsplit.numerics.fastpath import nu_curve
-from chainsplit.numerics.laws import check_dim, get_law
+from chainsplit.numerics.laws import get_law
+from chainsplit.numerics.validate import check_dim
 from chainsplit.numerics.poisson import limit_function
 
 _STYLES = {2: "-", 3: "--", 4: ":", 5: "-."}

@@ -9,6 +9,7 @@ import numpy as np
 from chainsplit.numerics.fastpath import nu_curve
 from chainsplit.numerics.poisson import nu
 
+from .simulations import Context
 from .common import Check, verdict
 from .fig6_poisson import plot_nu
 
@@ -18,7 +19,8 @@ def _diff(a, b) -> float:
         return float(abs(a - b))
 
 
-def run(quick: bool, out) -> list[Check]:
+def run(ctx: Context) -> list[Check]:
+    out = ctx.out
     figs = plot_nu(dims=[2, 3], laws=["symmetric-uniform-angle"], out=out / "fig6_poisson.png")
     checks = []
     for dim in (2, 3):

@@ -8,10 +8,12 @@ import numpy as np
 from chainsplit.numerics.laws import LAWS
 from chainsplit.numerics.moments import moments
 
+from .simulations import Context
 from .common import Check, verdict
 
 
-def run(quick: bool, out) -> list[Check]:
+def run(ctx: Context) -> list[Check]:
+    quick = ctx.quick
     n = 200_000 if quick else 4_000_000
     rng = np.random.default_rng(2001)
     checks = []

@@ -26,7 +26,7 @@ from chainsplit.numerics.mc.scene import from_dict
 from chainsplit.numerics.poisson import confined_ratio
 
 from .common import Check, plt, verdict
-from .simulations import run_saved
+from .simulations import Context
 
 LAW = "independent-angles"
 #: (theta_M, h, samples per batch); 8 batches with their own seeds give the error
@@ -47,27 +47,28 @@ def scene(theta: str, h: float):
                                   "bottom_bins": 10}}, "confined-layer")
 
 
-def profile(theta: str, h: float, n: int, seed: int):
+def profile(ctx: Context, theta: str, h: float, n: int, seed: int):
     """Per batch and slab: sigma_xx / sigma_zz and sigma_zz (each (BATCHES, slabs)); depths."""
     s = scene(theta, h)
     nz = s.tallies.field_cells[1]
     ratios, szz = [], []
     for b in range(BATCHES):
-        r = run_saved(s, n, seed + b)
-        T = (r.data["fields_sum"] / int(r.data["n"])).reshape(6, nz)
-        ratios.append(T[3] / T[5])
-        szz.append(T[5])
+        r = ctx.runs.run(s, n, seed + b)
+        xx, zz = r.field("sigma_xx").mean[:, 0], r.field("sigma_zz").mean[:, 0]
+        ratios.append(xx / zz)
+        szz.append(zz)
     z = (np.arange(nz) + 0.5) * h / nz
     return np.array(ratios), np.array(szz), z
 
 
-def run(quick: bool, out) -> list[Check]:
+def run(ctx: Context) -> list[Check]:
+    quick, out = ctx.quick, ctx.out
     cases = CASES_QUICK if quick else CASES_FULL
     p = plt()
     fig, ax = p.subplots(figsize=(7, 4.5))
     checks, rows = [], []
     for k, (theta, h, n) in enumerate(cases):
-        rat, szz, z = profile(theta, h, n, seed=900 + 10 * k)
+        rat, szz, z = profile(ctx, theta, h, n, seed=900 + 10 * k)
         mid = np.abs(z - h / 2) <= h / 10
         per_batch = rat[:, mid].mean(axis=1)
         m, se = float(per_batch.mean()), float(per_batch.std(ddof=1) / math.sqrt(BATCHES))

@@ -6,7 +6,8 @@ import time
 from pathlib import Path
 
 from . import (bottom_integral, comparison_models, critical_size, fig3_network, fig4_response, fig5_width,
-               limits_poisson, moments_sampling, nu_layer, response_models, simulations, theory_vs_mc)
+               limits_poisson, moments_sampling, nu_layer, response_models, theory_vs_mc)
+from .simulations import Context, Runs
 
 MODULES = [limits_poisson, moments_sampling, fig3_network, fig4_response, fig5_width, comparison_models,
            bottom_integral, theory_vs_mc, response_models, nu_layer, critical_size]
@@ -15,13 +16,13 @@ MODULES = [limits_poisson, moments_sampling, fig3_network, fig4_response, fig5_w
 def run_all(quick: bool, out: Path, progress=print) -> list:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    simulations.STORE["dir"] = out / "runs"
+    ctx = Context(quick, out, Runs(out / "runs"))
     checks, times = [], {}
     for mod in MODULES:
         t0 = time.perf_counter()
         name = mod.__name__.split(".")[-1]
         try:
-            got = mod.run(quick, out)
+            got = mod.run(ctx)
         except Exception as e:  # a check that crashes is reported as FAIL, not hidden
             from .common import Check
             got = [Check(name, "check ran", "", "crashed", "", "FAIL", "", f"{type(e).__name__}: {e}")]

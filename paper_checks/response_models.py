@@ -13,10 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from chainsplit.numerics.mc.tallies import bottom_profile
-
 from .common import Check, elastic, plt, profile_width, verdict
-from .simulations import simulate
+from .simulations import Context
 
 MODELS = {"annealed": ("annealed", ("geometry.width=500", "splitting.law=independent-angles",
                                     "tallies.bottom_bins=100")),
@@ -47,7 +45,8 @@ def _l1(a: np.ndarray, b: np.ndarray, dx: float) -> float:
     return float(np.sum(np.abs(a - b)) * dx)
 
 
-def run(quick: bool, out) -> list[Check]:
+def run(ctx: Context) -> list[Check]:
+    quick, out = ctx.quick, ctx.out
     # lambda = 17.9, but at theta_M = 30 deg a direction is forgotten only after many
     # collisions: h = 100 is still two-peaked; the full run goes to Figure 4's h = 400
     # (its 1000 samples with merging are the Figure 4 run itself, shared through the cache)
@@ -64,9 +63,9 @@ def run(quick: bool, out) -> list[Check]:
             n = n_annealed if scene == "annealed" else n_frozen[name]
             if name == "frozen, no merging" and h in NO_MERGING_CUTOFF:
                 ov, n = ov + NO_MERGING_CUTOFF[h], min(n, 100)
-            r = simulate(scene, n, ov + (f"geometry.height={h}",))
-            x = bottom_profile(r.data, r.scene)["x"]
-            per = r.data["bottom_samples"]
+            r = ctx.runs.shipped(scene, n, ov + (f"geometry.height={h}",))
+            x = r.profile()["x"]
+            per = r.bottom_samples()
             shapes[name] = _shape(per, x, h)
             # bootstrap over samples for the error of every distance below
             boots[name] = [_shape(per[rng.integers(0, per.shape[0], per.shape[0])], x, h) for _ in range(100)]
@@ -93,7 +92,7 @@ def run(quick: bool, out) -> list[Check]:
               for k in ("frozen, merging", "frozen, no merging")}
         diff = xs["frozen, merging"][0] - xs["frozen, no merging"][0]
         err = np.hypot(xs["frozen, merging"][1], xs["frozen, no merging"][1])
-        lost = {k: float(runs[k].data["dropped"][:, -1].mean()) for k in xs}
+        lost = {k: float(runs[k].dropped_force().mean[-1]) for k in xs}
         ok = bool(np.all(np.abs(diff) < 3 * err)) and max(lost.values()) < 0.05
         checks.append(Check(
             f"merging negligible (h={h})", "the Boltzmann equation neglects merging (the Y process)",

@@ -1,39 +1,57 @@
-"""Monte Carlo runs of the checks: cached per session, saved as they go, resumed.
+"""The Monte Carlo runs of one check session, saved as they go and resumed.
 
-When ``STORE["dir"]`` is set (``report.run_all`` sets it to ``<out>/runs``), every run
-keeps its chunk files in a folder named by a hash of its scene, sample count and seed,
-so a check session that is killed loses at most the chunks in flight and the next one
-resumes where it stopped (``numerics.mc.run`` guarantees identical numbers).
+A :class:`Runs` belongs to one session of checks (``report.run_all`` makes one per
+results folder): every run keeps its chunk files in ``<folder>/<scene>-<hash>``, the
+hash of its scene, sample count, seed and package version, so a session that is killed
+loses at most the chunks in flight and the next one resumes where it stopped
+(``numerics.mc.run`` guarantees identical numbers); within a session, a run asked for
+twice (checks share runs) is made once.
 """
 from __future__ import annotations
 
 import hashlib
 import json
-from functools import lru_cache
+from dataclasses import dataclass, field
 from pathlib import Path
 
+from chainsplit import __version__
 from chainsplit.numerics.mc.run import RunResult, run
 from chainsplit.numerics.mc.scene import Scene, load
 
+__all__ = ["BASE_SEED", "Context", "Runs"]
+
 BASE_SEED = 20011
-STORE: dict = {"dir": None}
 
 
-def run_saved(scene: Scene, samples: int, seed: int, workers: int = 1) -> RunResult:
-    """``numerics.mc.run.run`` with the chunks kept under ``STORE["dir"]`` (if set)."""
-    if STORE["dir"] is None:
-        return run(scene, samples, seed=seed, workers=workers)
-    key = json.dumps([scene.to_dict(), samples, seed], sort_keys=True, default=str)
-    out = Path(STORE["dir"]) / f"{scene.name}-{hashlib.sha1(key.encode()).hexdigest()[:12]}"
-    return run(scene, samples, seed=seed, workers=workers, out=out, resume=True)
+class Runs:
+    """Runs of a session, saved under ``folder`` (None: in memory only)."""
+
+    def __init__(self, folder: str | Path | None = None):
+        self.folder = Path(folder) if folder is not None else None
+        self._memo: dict[str, RunResult] = {}
+
+    def run(self, scene: Scene, samples: int, seed: int, workers: int = 1) -> RunResult:
+        """``numerics.mc.run.run`` of ``scene``, saved and resumed (the numbers do not
+        depend on ``workers``)."""
+        key = json.dumps([scene.to_dict(), samples, seed, __version__], sort_keys=True, default=str)
+        if key not in self._memo:
+            out = None
+            if self.folder is not None:
+                out = self.folder / f"{scene.name}-{hashlib.sha1(key.encode()).hexdigest()[:12]}"
+            self._memo[key] = run(scene, samples, seed=seed, workers=workers, out=out, resume=True)
+        return self._memo[key]
+
+    def shipped(self, scene: str, samples: int, overrides: tuple = (), seed: int = BASE_SEED,
+                workers: int = 2) -> RunResult:
+        """A shipped scene with ``SECTION.KEY=VALUE`` overrides, every sample's bottom
+        profile kept (the checks' error bars are bootstrapped over samples)."""
+        return self.run(load(scene, list(overrides) + ["tallies.bottom_samples=true"]), samples, seed, workers)
 
 
-@lru_cache(maxsize=None)
-def _simulate(scene: str, samples: int, overrides: tuple, seed: int, workers: int):
-    s = load(scene, list(overrides) + ["tallies.bottom_samples=true"])
-    return run_saved(s, samples, seed, workers)
+@dataclass
+class Context:
+    """What every check is given: the mode, the results folder and the session's runs."""
 
-
-def simulate(scene: str, samples: int, overrides: tuple = (), seed: int = BASE_SEED, workers: int = 2):
-    """Run a shipped scene with overrides (cached); returns the RunResult."""
-    return _simulate(scene, samples, tuple(overrides), seed, workers)
+    quick: bool
+    out: Path
+    runs: Runs = field(default_factory=Runs)

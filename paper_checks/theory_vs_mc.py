@@ -18,7 +18,7 @@ from chainsplit.numerics.moments import moments
 from chainsplit.numerics.poisson import nu
 
 from .common import Check, verdict
-from .simulations import run_saved
+from .simulations import Context
 
 SCENE = {"geometry": {"width": 400.0, "height": 200.0},
          "source": {"kind": "two-chains"},
@@ -28,39 +28,27 @@ SCENE = {"geometry": {"width": 400.0, "height": 200.0},
          "tallies": {"fields": True, "field_cells": [20, 10], "bottom": True}}
 
 
-def fields(res):
-    """Cell averages of T[g] (6, nz, nx) and their standard errors."""
-    s = res.scene
-    nx, nz = s.tallies.field_cells
-    V = (s.geometry.width / nx) * (s.geometry.height / nz)
-    n = int(res.data["n"])
-    m = res.data["fields_sum"] / n
-    var = np.maximum(res.data["fields_sumsq"] / n - m ** 2, 0) / (n - 1)
-    return (m / V).reshape(6, nz, nx), (np.sqrt(var) / V).reshape(6, nz, nx)
-
-
-def run(quick: bool, out) -> list[Check]:
+def run(ctx: Context) -> list[Check]:
+    quick = ctx.quick
     samples = 8192 if quick else 131072
-    r = run_saved(from_dict(SCENE, "fields"), samples, seed=77, workers=2)
-    T, E = fields(r)
+    r = ctx.runs.run(from_dict(SCENE, "fields"), samples, seed=77, workers=2)
+    F = {name: r.field(name) for name in ("p", "J_x", "J_z", "sigma_xx", "sigma_xz", "sigma_zz")}
     s = r.scene
     dx, dz = s.geometry.width / 20, s.geometry.height / 10
     lam = s.mean_free_path
     m = moments("independent-angles", "30deg", 2, 15)
     a0 = float(m.a0)
-    D = 2
-    p = T[0] / D
-    Jx, Jz = T[1] / D, T[2] / D
-    sxx, sxz, szz = T[3], T[4], T[5]
+    p, Jx, Jz = F["p"].mean, F["J_x"].mean, F["J_z"].mean
+    sxx, sxz, szz = F["sigma_xx"].mean, F["sigma_xz"].mean, F["sigma_zz"].mean
     g = lambda f, ax, h: np.gradient(f, h, axis=ax)  # noqa: E731
     divJ = g(Jx, 1, dx) + g(Jz, 0, dz)
     bulk = (slice(2, 8), slice(5, 15))   # away from the walls and the source
     lhs, rhs = lam * divJ[bulk], (a0 - 1) * p[bulk]
     ratio = float(np.sum(lhs) / np.sum(rhs))
     # error: propagate the cell errors of J and p (independent cells, central differences)
-    ej = np.sqrt((E[1] / D / dx) ** 2 + (E[2] / D / dz) ** 2) * lam / math.sqrt(2)
+    ej = np.sqrt((F["J_x"].error / dx) ** 2 + (F["J_z"].error / dz) ** 2) * lam / math.sqrt(2)
     err = float(ratio * math.sqrt(np.sum(ej[bulk] ** 2) / np.sum(lhs) ** 2
-                                  + np.sum(((a0 - 1) * E[0][bulk] / D) ** 2) / np.sum(rhs) ** 2))
+                                  + np.sum(((a0 - 1) * F["p"].error[bulk]) ** 2) / np.sum(rhs) ** 2))
     divs = np.stack([g(sxx, 1, dx) + g(sxz, 0, dz), g(sxz, 1, dx) + g(szz, 0, dz)])
     scale = np.mean(np.abs(np.stack([g(szz, 0, dz), g(sxz, 1, dx)]))[:, bulk[0], bulk[1]])
     eq = float(np.mean(np.abs(divs[:, bulk[0], bulk[1]])) / scale)

@@ -6,32 +6,75 @@ its splits are drawn in blocks by ``SplitLaw.pool``).  Branching keeps every chi
 branch sampling keeps one child, chosen with probability proportional to its force, and
 gives it the total force of the children (unbiased for every force-weighted tally).
 
-The transport itself (``_transport``) is compiled with numba: a chain's history is a
-sequence of dependent steps, and a vectorized numpy version measured 1.4 million
-collisions per second against the 8 million asked for.  Samples are run one after the
-other, each chain of a sample from a stack (depth first), each block of ``UNIT``
-samples with its own random generator.  Absorbed chains are scored in the kernel by the
-compiled scoring functions of ``tallies`` (the ones the frozen engine uses too); flights,
-when the field tallies are on, are handed back in blocks and scored with numpy.  The
-engine returns raw sums; it never prints.
+The transport itself (``_transport``) is compiled: a chain's history is a sequence of
+dependent steps, which a vectorized numpy version runs several times slower.  Samples are
+run one after the other, each chain of a sample from a stack (depth first), each block of
+``UNIT`` samples with its own random generator.  Absorbed chains are scored in the kernel
+by the compiled scoring functions of ``tallies`` (the ones the frozen engine uses too);
+flights, when the field tallies are on, are handed back in blocks and scored with numpy.
+The engine returns raw sums; it never prints.
 """
 from __future__ import annotations
 
-import numba
+from typing import NamedTuple
+
 import numpy as np
 
-from ..laws import child_dirs
-from .geometry import Box, source_chains
+from ..jit import kernel
+from ..sampling import W1, W2, child_dirs
+from .geometry import Box, source_chains, wall_distance
 from .scene import Scene
 from .tallies import ChunkTally, close_sample, score_exit
 
+__all__ = ["UNIT", "simulate_chunk"]
+
 UNIT = 4096         # samples per random stream (the unit of randomness, see run.py)
-POOL_FIRST = 1 << 12    # splits drawn at first for a unit; then as many as the unit's
-POOL = 1 << 14          # progress predicts (draws left over when a unit ends are wasted), at most this
-                        # (larger pools leave the cache: the numpy passes that draw them slow down)
+# splits drawn at first for a unit; then as many as the unit's progress predicts (draws
+# left over when a unit ends are wasted), at most POOL (larger pools fall out of the cache)
+POOL_FIRST = 1 << 12
+POOL = 1 << 14
 BLOCK = 1 << 15     # flights handed to the field tallies at a time
 DONE, NEED = 0, 1
 SMALL = {"none": 0, "cutoff": 1, "roulette": 2}
+# the scalar state of a call of _transport (an int64 array, kept between calls)
+SAMPLE, STACK, POOL_AT, FLIGHTS, STARTED = range(5)
+# the stack's and the source's columns: position (3), direction (3), force
+SX, SY, SZ, SNX, SNY, SNZ, SF = range(7)
+# the flight buffer's columns: sample, force, length, position (3), direction (3)
+FL_SAMPLE, FL_FORCE, FL_LENGTH, FL_POS, FL_DIR = 0, 1, 2, 3, 6
+
+
+class Walk(NamedTuple):
+    """What a chain does between and at collisions."""
+
+    planar: bool        # 2-D: directions in the x-z plane
+    w: float            # half width and height of the box
+    h: float
+    periodic: bool      # periodic sides
+    lam: float          # mean free path
+    full: bool          # keep every child (else branch sampling)
+    small: int          # what happens below the cutoff: SMALL
+    fc: float           # cutoff, or roulette threshold
+    q: float            # roulette survival probability
+    cap: int            # collisions per sample at most
+
+
+class Scores(NamedTuple):
+    """The unit's score arrays (views into the chunk's tallies)."""
+
+    events: np.ndarray
+    capped_flag: np.ndarray
+    dropped: np.ndarray
+    roulette: np.ndarray
+    capped: np.ndarray
+    walls: np.ndarray
+    row: np.ndarray
+    bsum: np.ndarray
+    bsumsq: np.ndarray
+    integral: np.ndarray
+    rows: np.ndarray
+    flights: np.ndarray
+    fields_on: bool
 
 
 def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
@@ -53,7 +96,8 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
     stack = np.empty((1024, 7))
     flights = np.empty((BLOCK if tally.fields_on else 1, 9))
     vec = {k: np.zeros((n_samples, 3)) for k in ("dropped", "roulette", "capped")}
-    small = SMALL[eff.small_forces]
+    walk = Walk(dim == 2, box.half_width, box.height, box.periodic, scene.mean_free_path,
+                eff.branching == "full", SMALL[eff.small_forces], eff.cutoff, eff.roulette_survival, eff.max_events)
     for b, rng in enumerate(rngs):
         k0 = b * UNIT
         nb = min(UNIT, n_samples - k0)
@@ -61,31 +105,27 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
         tally.applied(sid + k0, f[:, None] * dirs)
         starts = np.searchsorted(sid, np.arange(nb + 1)).astype(np.int64)
         src = np.zeros((sid.size, 7))
-        src[:, cols], src[:, [c + 3 for c in cols]], src[:, 6] = pos, dirs, f
-        # 0 sample, 1 stack size, 2 pool index, 3 flights, 4 sample started
+        src[:, cols], src[:, [c + SNX for c in cols]], src[:, SF] = pos, dirs, f
         st = np.zeros(5, np.int64)
         size = POOL_FIRST
         pool = law.pool(rng, size, thm, dim)
         drawn = size
         view = slice(k0, k0 + nb)
         rows = tally.bottom[view] if tally.bottom.shape[0] else tally.bottom
+        scores = Scores(tally.n_events[view], tally.capped_flag[view], vec["dropped"][view], vec["roulette"][view],
+                        vec["capped"][view], tally.walls[view], tally.row, tally.bottom_sum[b],
+                        tally.bottom_sumsq[b], tally.bottom_integral[view], rows, flights, tally.fields_on)
         while True:
-            status = _transport(rng, st, stack, starts, src, pool, dim == 2, box.half_width, box.height,
-                                box.periodic, scene.mean_free_path, eff.branching == "full", small, eff.cutoff,
-                                eff.roulette_survival, eff.max_events, tally.n_events[view],
-                                tally.capped_flag[view], vec["dropped"][view], vec["roulette"][view],
-                                vec["capped"][view], tally.walls[view], tally.row, tally.bottom_sum[b],
-                                tally.bottom_sumsq[b], tally.bottom_integral[view], rows, flights,
-                                tally.fields_on)
+            status = _transport(rng, st, stack, starts, src, pool, walk, scores)
             _flush(tally, flights, st, cols, k0, rng)
             if status == DONE:
                 break
-            if st[2] >= pool.shape[1]:
-                size = _next_pool(size, drawn, int(st[0]), nb)
+            if st[POOL_AT] >= pool.shape[1]:
+                size = _next_pool(size, drawn, int(st[SAMPLE]), nb)
                 pool = law.pool(rng, size, thm, dim)
                 drawn += size
-                st[2] = 0
-            if st[1] + 2 > stack.shape[0]:
+                st[POOL_AT] = 0
+            if st[STACK] + 2 > stack.shape[0]:
                 stack = np.concatenate([stack, np.empty_like(stack)])
     for k, v in vec.items():
         tally.vec[k] += v[:, cols]
@@ -102,49 +142,28 @@ def _next_pool(size: int, drawn: int, done: int, n: int) -> int:
 
 
 def _flush(tally: ChunkTally, flights, st, cols, k0, rng) -> None:
-    """Score the flights of the last block on the field grid; empty the buffer.
-    Rows: sample, force, length, position (3), direction (3)."""
-    pc, nc = [3 + c for c in cols], [6 + c for c in cols]
-    fl = flights[:st[3]]
+    """Score the flights of the last block on the field grid; empty the buffer."""
+    pc, nc = [FL_POS + c for c in cols], [FL_DIR + c for c in cols]
+    fl = flights[:st[FLIGHTS]]
     if fl.shape[0]:
-        tally.track(fl[:, 0].astype(np.intp) + k0, fl[:, pc], fl[:, nc], fl[:, 1], fl[:, 2], rng)
-    st[3] = 0
+        tally.track(fl[:, FL_SAMPLE].astype(np.intp) + k0, fl[:, pc], fl[:, nc], fl[:, FL_FORCE],
+                    fl[:, FL_LENGTH], rng)
+    st[FLIGHTS] = 0
 
 
-@numba.njit(cache=True, inline="always")
-def _wall(x, y, z, nx, ny, nz, w, h, planar, periodic):  # pragma: no cover - compiled
-    """Distance along n to the first absorbing wall, and which: 0 top, 1 bottom, then
-    2, 3 (x = -w, +w) and 4, 5 (y = -w, +w) unless the sides are periodic."""
-    tw, wall = 1e300, -1
-    if nz < 0:
-        tw, wall = -z / nz, 0
-    elif nz > 0:
-        tw, wall = (h - z) / nz, 1
-    if not periodic:
-        if nx < 0 and (-w - x) / nx < tw:
-            tw, wall = (-w - x) / nx, 2
-        elif nx > 0 and (w - x) / nx < tw:
-            tw, wall = (w - x) / nx, 3
-        if not planar:
-            if ny < 0 and (-w - y) / ny < tw:
-                tw, wall = (-w - y) / ny, 4
-            elif ny > 0 and (w - y) / ny < tw:
-                tw, wall = (w - y) / ny, 5
-    return max(tw, 0.0), wall
-
-
-@numba.njit(cache=True)
-def _transport(rng, st, stack, starts, src, pool, planar, w, h, periodic, lam, full, small, fc, q, cap,
-               events, capped_flag, dropped, roulette, capped, walls, row, bsum, bsumsq, integral, rows,
-               flights, fields_on):  # pragma: no cover - compiled
+@kernel
+def _transport(rng, st, stack, starts, src, pool, walk, scores):  # pragma: no cover - compiled
     """Advance the block until it is done or a resource runs out (the pool of splits, the
     flight buffer, the stack); the chain in flight is then pushed back and NEED returned,
     and the caller refills and calls again.  The state lives in ``st`` and ``stack``; it
     is kept in local variables while running (the arrays would alias every store).
     Absorbed chains are scored here (``tallies.score_exit``), each sample's bottom profile
     folded into the unit's sums when its last chain is done (``tallies.close_sample``)."""
+    planar, w, h, periodic, lam, full, cap = walk.planar, walk.w, walk.h, walk.periodic, walk.lam, walk.full, walk.cap
+    events, capped_flag, capped, walls, row = scores.events, scores.capped_flag, scores.capped, scores.walls, scores.row
+    flights, fields_on = scores.flights, scores.fields_on
     n_samples = starts.shape[0] - 1
-    k, ns, pi, nf, started = st[0], st[1], st[2], st[3], st[4]
+    k, ns, pi, nf, started = st[SAMPLE], st[STACK], st[POOL_AT], st[FLIGHTS], st[STARTED]
     npool, nfl, nstack = pool.shape[1], flights.shape[0], stack.shape[0]
     ev = events[k] if k < n_samples else 0
     status = DONE
@@ -152,7 +171,7 @@ def _transport(rng, st, stack, starts, src, pool, planar, w, h, periodic, lam, f
         if ns == 0:
             if started:
                 events[k] = ev
-                close_sample(row, bsum, bsumsq, integral, rows, k)
+                close_sample(row, scores.bsum, scores.bsumsq, scores.integral, scores.rows, k)
                 k += 1
                 ev = 0
                 started = 0
@@ -167,8 +186,8 @@ def _transport(rng, st, stack, starts, src, pool, planar, w, h, periodic, lam, f
             started = 1
             continue
         ns -= 1
-        x, y, z = stack[ns, 0], stack[ns, 1], stack[ns, 2]
-        nx, ny, nz, f = stack[ns, 3], stack[ns, 4], stack[ns, 5], stack[ns, 6]
+        x, y, z = stack[ns, SX], stack[ns, SY], stack[ns, SZ]
+        nx, ny, nz, f = stack[ns, SNX], stack[ns, SNY], stack[ns, SNZ], stack[ns, SF]
         need = False
         while True:
             # resources for one more step: a split, a flight slot, two stack slots
@@ -180,12 +199,12 @@ def _transport(rng, st, stack, starts, src, pool, planar, w, h, periodic, lam, f
             # the distance to the wall (divisions) only for the flights that leave the box
             inside = 0.0 <= ze <= h and (periodic or (-w <= xe <= w and (planar or -w <= ye <= w)))
             if not inside:
-                tw, wall = _wall(x, y, z, nx, ny, nz, w, h, planar, periodic)
+                tw, wall = wall_distance(x, y, z, nx, ny, nz, w, h, planar, periodic)
                 ell = min(ell, tw)
             if fields_on:
-                flights[nf, 0], flights[nf, 1], flights[nf, 2] = k, f, ell
-                flights[nf, 3], flights[nf, 4], flights[nf, 5] = x, y, z
-                flights[nf, 6], flights[nf, 7], flights[nf, 8] = nx, ny, nz
+                flights[nf, FL_SAMPLE], flights[nf, FL_FORCE], flights[nf, FL_LENGTH] = k, f, ell
+                _put3(flights, nf, FL_POS, x, y, z)
+                _put3(flights, nf, FL_DIR, nx, ny, nz)
                 nf += 1
             if not inside:
                 score_exit(walls[k], row, wall, x + ell * nx, y + ell * ny, nx, ny, nz, f, w, planar)
@@ -202,13 +221,12 @@ def _transport(rng, st, stack, starts, src, pool, planar, w, h, periodic, lam, f
                 capped_flag[k] = True
                 break
             ax, ay, az, bx, by, bz = child_dirs(nx, ny, nz, pool, pi, planar)
-            w1, w2 = pool[4, pi], pool[5, pi]
+            w1, w2 = pool[W1, pi], pool[W2, pi]
             pi += 1
             if full:
-                f2 = _small(f * w2, bx, by, bz, k, small, fc, q, rng, dropped, roulette)
+                f2 = _small(f * w2, bx, by, bz, k, walk, rng, scores)
                 if f2 > 0:
-                    stack[ns, 0], stack[ns, 1], stack[ns, 2] = x, y, z
-                    stack[ns, 3], stack[ns, 4], stack[ns, 5], stack[ns, 6] = bx, by, bz, f2
+                    _push(stack, ns, x, y, z, bx, by, bz, f2)
                     ns += 1
                 nx, ny, nz, f = ax, ay, az, f * w1
             else:
@@ -218,25 +236,37 @@ def _transport(rng, st, stack, starts, src, pool, planar, w, h, periodic, lam, f
                 else:
                     nx, ny, nz = ax, ay, az
                 f = f * tot
-            f = _small(f, nx, ny, nz, k, small, fc, q, rng, dropped, roulette)
+            f = _small(f, nx, ny, nz, k, walk, rng, scores)
             if f <= 0:
                 break
         if need:
-            stack[ns, 0], stack[ns, 1], stack[ns, 2] = x, y, z
-            stack[ns, 3], stack[ns, 4], stack[ns, 5], stack[ns, 6] = nx, ny, nz, f
+            _push(stack, ns, x, y, z, nx, ny, nz, f)
             ns += 1
             status = NEED
             break
     if k < n_samples:
         events[k] = ev
-    st[0], st[1], st[2], st[3], st[4] = k, ns, pi, nf, started
+    st[SAMPLE], st[STACK], st[POOL_AT], st[FLIGHTS], st[STARTED] = k, ns, pi, nf, started
     return status
 
 
-@numba.njit(cache=True, inline="always")
-def _small(f, nx, ny, nz, k, small, fc, q, rng, dropped, roulette):  # pragma: no cover - compiled
+@kernel(inline="always")
+def _put3(a, i, j, x, y, z):  # pragma: no cover - compiled
+    a[i, j], a[i, j + 1], a[i, j + 2] = x, y, z
+
+
+@kernel(inline="always")
+def _push(stack, ns, x, y, z, nx, ny, nz, f):  # pragma: no cover - compiled
+    _put3(stack, ns, SX, x, y, z)
+    _put3(stack, ns, SNX, nx, ny, nz)
+    stack[ns, SF] = f
+
+
+@kernel(inline="always")
+def _small(f, nx, ny, nz, k, walk, rng, scores):  # pragma: no cover - compiled
     """Cutoff (drop, booked as dropped; biased) or Russian roulette (unbiased) below fc.
     Returns the chain's force, 0 if it is gone."""
+    small, fc, q, dropped, roulette = walk.small, walk.fc, walk.q, scores.dropped, scores.roulette
     if small == 0 or f >= fc:
         return f
     if small == 1:

@@ -1,20 +1,19 @@
 """The frozen medium with merging: the paper's Psi-Y network (Section 2), in 2-D.
 
-Defects are non-overlapping discs of radius a, placed by random sequential addition at
-density rho_d before any chain moves; each defect draws its split angles (and the side
-of its first child) once, from the scene's law (``numerics.laws``), so the angles belong
-to the defect.  A node's output is decided by its current incoming chains:
+Defects (``defects.py``) are placed before any chain moves; each defect draws its split
+(angles, force weights and mirror side) once, from the scene's law through
+``SplitLaw.pool``, so the split belongs to the defect.  A node's output is decided by its
+current incoming chains:
 
 * none: free (no output);
-* one: split with the defect's frozen angles, relative to the incoming direction;
+* one: split with the defect's frozen split, relative to the incoming direction;
 * two or more: merge (the paper's Y): one chain along the resultant of the incoming
   force vectors, with its magnitude.
 
 Whenever a node's incoming set changes, its outputs are deleted (their targets lose an
 incoming chain and are recomputed in turn) and new outputs are cast.  Nodes are
-processed first in, first out (breadth first; the notes measured depth first to cost far
-more).  Segments run from node centre to node centre: a chain hits a defect when its
-line passes within a of the centre; chains below the cutoff are dropped (and booked).
+processed first in, first out (breadth first: depth first costs far more).  Segments run
+from node centre to node centre; chains below the cutoff are dropped (and booked).
 
 Cycles: a chain never interacts with a defect that is one of its own ancestors; it
 passes through it.  (The paper says its procedure allows no cycles; this is the rule
@@ -28,212 +27,92 @@ flagged ``unsettled`` (reported with every run, never dropped).
 from __future__ import annotations
 
 import math
-import numba
+from typing import NamedTuple
+
 import numpy as np
 
-from .geometry import Box
+from ..jit import kernel
+from ..sampling import W1, W2, child_dirs
+from .defects import Medium, place_defects, ray_cast
+from .geometry import Box, source_chains
 from .scene import Scene
 from .tallies import ChunkTally
 
-NO_HIT = -1
+__all__ = ["CHAIN_COLUMNS", "DROPPED", "Network", "UNIT", "simulate_chunk"]
 
+UNIT = 1  # samples per random stream: each sample has its own (see run.py)
 
-# defects ----------------------------------------------------------------------
-def place_defects(rng: np.random.Generator, half_width: float, height: float, density: float,
-                  radius: float) -> np.ndarray:
-    """Random sequential addition of non-overlapping discs, centres in the box.
-
-    The number of discs is Poisson(density * area); candidates that overlap an already
-    placed disc are rejected and redrawn.
-    """
-    area = 2 * half_width * height
-    n = rng.poisson(density * area)
-    return _rsa(rng.random((4 * n + 64, 2)), n, half_width, height, radius)
-
-
-@numba.njit(cache=True)
-def _rsa(u, n, w, h, a):  # pragma: no cover - compiled
-    cell = 2.0 * a
-    nx = int(math.ceil(2 * w / cell)) + 1
-    nz = int(math.ceil(h / cell)) + 1
-    head = -np.ones(nx * nz, np.int64)
-    nxt = -np.ones(n, np.int64)
-    out = np.empty((n, 2))
-    k = 0
-    for c in range(u.shape[0]):
-        if k == n:
-            break
-        x = -w + 2 * w * u[c, 0]
-        z = h * u[c, 1]
-        ix, iz = int((x + w) / cell), int(z / cell)
-        ok = True
-        for jx in range(max(ix - 1, 0), min(ix + 2, nx)):
-            for jz in range(max(iz - 1, 0), min(iz + 2, nz)):
-                p = head[jz * nx + jx]
-                while p >= 0:
-                    dx, dz = out[p, 0] - x, out[p, 1] - z
-                    if dx * dx + dz * dz < 4 * a * a:
-                        ok = False
-                    p = nxt[p]
-        if ok:
-            out[k, 0], out[k, 1] = x, z
-            cidx = iz * nx + ix
-            nxt[k] = head[cidx]
-            head[cidx] = k
-            k += 1
-    return out[:k]
-
-
-class Grid:
-    """Each disc listed in every cell its disc overlaps, so a ray checks only the cells
-    it crosses (CSR arrays for the compiled ray cast)."""
-
-    def __init__(self, pos: np.ndarray, radius: float, half_width: float, height: float, cell: float = 4.0):
-        self.cell, self.w, self.h = cell, half_width, height
-        self.nx = int(math.ceil(2 * half_width / cell))
-        self.nz = int(math.ceil(height / cell))
-        ids, cells = [], []
-        for dx in (-radius, radius):
-            for dz in (-radius, radius):
-                ix = np.clip(((pos[:, 0] + dx + half_width) / cell).astype(np.int64), 0, self.nx - 1)
-                iz = np.clip(((pos[:, 1] + dz) / cell).astype(np.int64), 0, self.nz - 1)
-                cells.append(iz * self.nx + ix)
-                ids.append(np.arange(pos.shape[0]))
-        cells, ids = np.concatenate(cells), np.concatenate(ids)
-        # distinct (cell, disc) pairs in (cell, disc) order, through one integer key:
-        # np.unique(..., axis=0) on the pairs took 6-10 % of a Figure 4 sample
-        n = max(pos.shape[0], 1)
-        key = np.unique(cells * n + ids)
-        self.start = np.searchsorted(key // n, np.arange(self.nx * self.nz + 1)).astype(np.int64)
-        self.items = (key % n).astype(np.int64)
-
-
-@numba.njit(cache=True)
-def ray_cast(ox, oz, nx_, nz_, tmin, exclude, px, pz, a, start, items, cell, w, h, gnx, gnz):  # pragma: no cover
-    """First disc whose entry point lies beyond ``tmin`` along the ray, and the distance
-    to the walls.  Returns (index or -1, entry distance, wall distance, wall index)."""
-    # walls: 0 top, 1 bottom, 2 left, 3 right
-    tw, wall = 1e300, -1
-    if nz_ < 0:
-        t = -oz / nz_
-        if t < tw:
-            tw, wall = t, 0
-    if nz_ > 0:
-        t = (h - oz) / nz_
-        if t < tw:
-            tw, wall = t, 1
-    if nx_ < 0:
-        t = (-w - ox) / nx_
-        if t < tw:
-            tw, wall = t, 2
-    if nx_ > 0:
-        t = (w - ox) / nx_
-        if t < tw:
-            tw, wall = t, 3
-    if tw < 0:
-        tw = 0.0
-    # cell walk (Amanatides-Woo)
-    ix = min(max(int((ox + w) / cell), 0), gnx - 1)
-    iz = min(max(int(oz / cell), 0), gnz - 1)
-    sx = 1 if nx_ > 0 else -1
-    sz = 1 if nz_ > 0 else -1
-    if nx_ != 0:
-        bx = (-w + (ix + (1 if nx_ > 0 else 0)) * cell - ox) / nx_
-        dx = cell / abs(nx_)
-    else:
-        bx, dx = 1e300, 1e300
-    if nz_ != 0:
-        bz = ((iz + (1 if nz_ > 0 else 0)) * cell - oz) / nz_
-        dz = cell / abs(nz_)
-    else:
-        bz, dz = 1e300, 1e300
-    best, bt = -1, 1e300
-    while True:
-        c = iz * gnx + ix
-        for q in range(start[c], start[c + 1]):
-            j = items[q]
-            if j == exclude:
-                continue
-            rx, rz = px[j] - ox, pz[j] - oz
-            tc = rx * nx_ + rz * nz_
-            d2 = rx * rx + rz * rz - tc * tc
-            if d2 < a * a and tc > 0:
-                te = tc - math.sqrt(a * a - d2)
-                if te > tmin and te < bt:
-                    best, bt = j, te
-        t_next = min(bx, bz)
-        if best >= 0 and bt <= t_next:
-            break
-        if t_next >= tw:
-            break
-        if bx < bz:
-            ix += sx
-            bx += dx
-            if ix < 0 or ix >= gnx:
-                break
-        else:
-            iz += sz
-            bz += dz
-            if iz < 0 or iz >= gnz:
-                break
-    if best >= 0 and bt < tw:
-        return best, bt, tw, wall
-    return -1, 1e300, tw, wall
-
-
-# chain status in the compiled core
+# outcome of a settle
 SETTLED, UNSETTLED, FULL = 0, 1, 2
-DROPPED = -10  # target of a chain dropped by the cutoff (walls are -1 - wall index)
+# a chain's target: a defect index >= 0, a wall (-1 - wall index), or dropped by the cutoff
+DROPPED = -10
+# columns of the chain arrays: integer ``ci`` and float ``cf``
+ORIGIN, TARGET, PARENT = range(3)
+F, NX, NZ, X0, Z0, X1, Z1 = range(7)
+# the scalar state of a settle (an int64 array, so that the helpers can update it)
+N_CHAINS, Q_HEAD, Q_LEN, STAMP, OVERFLOW = range(5)
+
+#: columns of :meth:`Network.chains` (and of the ``network_chains`` tally)
+CHAIN_COLUMNS = ("origin", "target", "force", "nx", "nz", "x0", "z0", "x1", "z1")
+C_ORIGIN, C_TARGET, C_FORCE = 0, 1, 2
+C_DIR, C_START, C_END = slice(3, 5), slice(5, 7), slice(7, 9)
 
 
-def source_rows(scene: Scene, rng: np.random.Generator) -> np.ndarray:
-    """The source's chains as rows (f, nx, nz, x, z): two chains at +-theta0 or one
-    vertical chain from the top centre, or a uniform load, a comb of vertical chains
-    ``source.spacing`` apart at a random offset, sharing the force equally (merging
-    makes the frozen model nonlinear, so a uniform load is not one chain at a random x)."""
-    th0, F = scene.theta0, scene.source.force
-    kind = scene.source.kind
-    if kind == "two-chains":
-        return np.array([[F / (2 * math.cos(th0)), sgn * math.sin(th0), math.cos(th0), 0.0, 0.0]
-                         for sgn in (1.0, -1.0)])
-    if kind == "vertical":
-        return np.array([[F, 0.0, 1.0, 0.0, 0.0]])
-    w, sp = scene.geometry.width / 2, scene.source.spacing
-    x = np.arange(-w + sp * rng.random(), w, sp)
-    rows = np.zeros((x.size, 5))
-    rows[:, 0], rows[:, 2], rows[:, 3] = F / x.size, 1.0, x
-    return rows
+def wall_of(target: np.ndarray) -> np.ndarray:
+    """Wall index of the chains whose target is a wall (-1 - wall)."""
+    return -1 - target
+
+
+def is_wall(target: np.ndarray) -> np.ndarray:
+    return (target < 0) & (target != DROPPED)
+
+
+class Net(NamedTuple):
+    """The network's arrays.  Chains are never reused: ``ci``, ``cf`` (columns ORIGIN..,
+    F..), ``alive``; a node's incoming chains form a doubly linked list in arrival order
+    (``in_*``), its outputs a singly linked list (``out_*``); queued nodes a ring buffer
+    (each node at most once, marked ``dirty``)."""
+
+    ci: np.ndarray
+    cf: np.ndarray
+    alive: np.ndarray
+    in_next: np.ndarray
+    in_prev: np.ndarray
+    out_next: np.ndarray
+    mark: np.ndarray
+    in_head: np.ndarray
+    in_tail: np.ndarray
+    n_in: np.ndarray
+    out_head: np.ndarray
+    rank: np.ndarray
+    queue: np.ndarray
+    dirty: np.ndarray
+    seen: np.ndarray
+    stack: np.ndarray
+    st: np.ndarray
 
 
 class Network:
     """The Psi-Y network of one sample; ``settle()`` runs the update procedure.
 
-    The procedure itself is ``_settle`` (compiled): it is sequential by nature, each
-    update depending on the last, so it cannot be vectorized.
+    The procedure itself is compiled: it is sequential by nature, each update depending
+    on the last, so it cannot be vectorized.
     """
 
     def __init__(self, scene: Scene, rng: np.random.Generator, defects: np.ndarray):
         self.scene, self.box = scene, Box.from_scene(scene)
-        self.a = scene.medium.defect_radius
-        self.px = np.ascontiguousarray(defects[:, 0])
-        self.pz = np.ascontiguousarray(defects[:, 1])
         m = defects.shape[0]
         self.m = m
         self.src = m  # node index of the source
-        self.grid = Grid(defects, self.a, self.box.half_width, self.box.height)
-        # the defect's frozen split: cos, sin of its two angles, force weights, mirror side
-        pool = scene.law.pool(rng, m, scene.theta_max, 2)
-        self.trig = np.ascontiguousarray(pool[:4].T)
-        self.w = np.ascontiguousarray(pool[4:6].T)
-        self.side = np.ascontiguousarray(pool[6])
+        split = scene.law.pool(rng, m, scene.theta_max, 2)
+        self.medium = Medium.build(defects, scene.medium.defect_radius, self.box, split)
         self.fc = scene.effects.cutoff if scene.effects.small_forces == "cutoff" else 0.0
         self.merging = scene.effects.merging
-        self.source = source_rows(scene, rng)
-        # chains are never reused, and a run that outgrows its arrays is rerun with twice
-        # the room (16 (m + 1) made a quarter of Figure 4's samples run twice).  With
-        # merging an update emits at most two chains, so sources + 2 max_events is enough;
-        # untouched room costs no memory, but alive and mark are cleared (9 bytes a chain),
-        # hence at most 256 (m + 1) to start with (small boxes)
+        _, pos, dirs, f = source_chains(scene, rng, 1)
+        self.source = np.column_stack([f, dirs, pos])  # rows (f, nx, nz, x, z)
+        # With merging an update emits at most two chains, so sources + 2 max_events chains
+        # always suffice; the room is cleared when a settle starts, so small boxes start
+        # with less and grow on demand (a settle that runs out is rerun with twice the room)
         cap = scene.effects.max_events
         self._capacity = int(min(2 * cap + self.source.shape[0] + 1, 256 * (m + 1)))
         self._state = None
@@ -245,233 +124,210 @@ class Network:
         node instead of the oldest); None is first in, first out.
         """
         seed = -1 if order_rng is None else int(order_rng.integers(2 ** 62))
-        g = self.grid
         while True:
-            state = _settle(self.px, self.pz, self.a, self.trig, self.w, self.side, self.source,
-                            self.fc, self.merging, self.scene.effects.max_events, seed, self._capacity,
-                            g.start, g.items, g.cell, g.w, g.h, g.nx, g.nz)
-            if state[0] != FULL:
+            net = _new_net(self.m, self._capacity)
+            status, events = _settle(self.medium, net, self.source, self.fc, self.merging,
+                                     self.scene.effects.max_events, seed)
+            if status != FULL:
                 break
             self._capacity *= 2  # the run is deterministic, so a rerun with room is the same run
-        self._state = state
-        return state[0] == SETTLED, int(state[1])
+        self._state = net
+        return status == SETTLED, int(events)
 
     def chains(self) -> np.ndarray:
-        """Alive chains as an array: origin, target, f, nx, nz, x0, z0, x1, z1."""
-        _, _, n, ci, cf, alive, _ = self._state
-        keep = np.flatnonzero(alive[:n])
-        return np.concatenate([ci[keep, :2].astype(float), cf[keep]], axis=1)
+        """Alive chains, one row each, columns :data:`CHAIN_COLUMNS`."""
+        net = self._state
+        keep = np.flatnonzero(net.alive[:net.st[N_CHAINS]])
+        return np.concatenate([net.ci[keep, :PARENT].astype(float), net.cf[keep]], axis=1)
 
     def types(self) -> np.ndarray:
         """Per defect: 0 free, 1 split (one parent), 2 merge (two or more parents)."""
-        return np.minimum(self._state[6], 2)
+        return np.minimum(self._state.n_in, 2)
 
 
-@numba.njit(cache=True)
-def _settle(px, pz, a, trig, wgt, side, source, fc, merging, cap, seed, capacity,
-            start, items, cell, w, h, gnx, gnz):  # pragma: no cover - compiled
-    """The update procedure of the module docstring, from an empty network.
+def _new_net(m: int, capacity: int) -> Net:
+    return Net(ci=np.empty((capacity, 3), np.int64), cf=np.empty((capacity, 7)),
+               alive=np.zeros(capacity, np.bool_), in_next=np.empty(capacity, np.int64),
+               in_prev=np.empty(capacity, np.int64), out_next=np.empty(capacity, np.int64),
+               mark=np.zeros(capacity, np.int64), in_head=-np.ones(m, np.int64), in_tail=-np.ones(m, np.int64),
+               n_in=np.zeros(m, np.int64), out_head=-np.ones(m + 1, np.int64), rank=np.zeros(m + 1, np.int64),
+               queue=np.empty(m + 1, np.int64), dirty=np.zeros(m, np.bool_), seen=np.zeros(m + 1, np.int64),
+               stack=np.empty(capacity + 1, np.int64), st=np.zeros(5, np.int64))
 
-    Chains live in flat arrays: ``ci`` = (origin, target, parent chain), ``cf`` = (f, nx,
-    nz, x0, z0, x1, z1).  Incoming chains of a node form a doubly linked list in arrival
-    order, outputs a singly linked list; queued nodes a ring buffer (each node at most
-    once, marked dirty).  Returns (status, events, chains made, ci, cf, alive, incoming counts);
-    status FULL means ``capacity`` chains were not enough.
-    """
-    m = px.shape[0]
+
+@kernel
+def _settle(med, net, source, fc, merging, cap, seed):  # pragma: no cover - compiled
+    """The update procedure of the module docstring, from an empty network ``net``.
+    Returns (status, node updates); status FULL means the chain arrays were too small."""
+    m = med.px.shape[0]
     src = m
-    ci = np.empty((capacity, 3), np.int64)
-    cf = np.empty((capacity, 7))
-    alive = np.zeros(capacity, np.bool_)
-    in_next = np.empty(capacity, np.int64)
-    in_prev = np.empty(capacity, np.int64)
-    out_next = np.empty(capacity, np.int64)
-    mark = np.zeros(capacity, np.int64)
-    in_head = -np.ones(m, np.int64)
-    in_tail = -np.ones(m, np.int64)
-    n_in = np.zeros(m, np.int64)
-    out_head = -np.ones(m + 1, np.int64)
-    rank = np.zeros(m + 1, np.int64)
-    queue = np.empty(m + 1, np.int64)
-    dirty = np.zeros(m, np.bool_)
-    seen = np.zeros(m + 1, np.int64)
-    stack = np.empty(capacity + 1, np.int64)
+    st = net.st
     if seed >= 0:
         np.random.seed(seed)
-    # scalar state in small arrays so the helpers can update it
-    st = np.zeros(5, np.int64)  # 0 chains, 1 queue head, 2 queue length, 3 stamp, 4 overflow
     for s in range(source.shape[0]):
-        _emit(src, source[s, 3], source[s, 4], source[s, 0], source[s, 1], source[s, 2], -1, px, pz, a, fc, ci, cf, alive,
-              in_next, in_prev, in_head, in_tail, n_in, out_next, out_head, rank, queue, dirty,
-              seen, stack, st, merging, start, items, cell, w, h, gnx, gnz)
+        _emit(med, net, src, source[s, 3], source[s, 4], source[s, 0], source[s, 1], source[s, 2], -1, fc, merging)
     events = 0
-    while st[2] > 0:
-        if st[4]:
-            return FULL, events, st[0], ci, cf, alive, n_in
-        qh, ql = st[1], st[2]
+    while st[Q_LEN] > 0:
+        if st[OVERFLOW]:
+            return FULL, events
+        qh, ql = st[Q_HEAD], st[Q_LEN]
         if seed >= 0 and ql > 1:
             k = (qh + np.random.randint(0, ql)) % (m + 1)
-            queue[qh], queue[k] = queue[k], queue[qh]
-        d = queue[qh]
-        st[1], st[2] = (qh + 1) % (m + 1), ql - 1
-        dirty[d] = False
+            net.queue[qh], net.queue[k] = net.queue[k], net.queue[qh]
+        d = net.queue[qh]
+        st[Q_HEAD], st[Q_LEN] = (qh + 1) % (m + 1), ql - 1
+        net.dirty[d] = False
         events += 1
         if events > cap:
-            return UNSETTLED, events, st[0], ci, cf, alive, n_in
+            return UNSETTLED, events
         # the outputs to delete: all of them when merging (the output depends on every
         # input); without merging only the children of chains that have left
-        st[3] += 1
-        stamp = st[3]
+        st[STAMP] += 1
+        stamp = st[STAMP]
         if not merging:
-            c = in_head[d]
+            c = net.in_head[d]
             while c >= 0:
-                mark[c] = stamp
-                c = in_next[c]
+                net.mark[c] = stamp
+                c = net.in_next[c]
         keep_head = -1
-        c = out_head[d]
+        c = net.out_head[d]
         while c >= 0:
-            nxt = out_next[c]
-            if alive[c]:
-                p = ci[c, 2]
-                if merging or abs(mark[p]) != stamp:  # both children of a live chain stay
-                    _delete(c, ci, alive, in_next, in_prev, in_head, in_tail, n_in, queue, dirty, st)
+            nxt = net.out_next[c]
+            if net.alive[c]:
+                p = net.ci[c, PARENT]
+                if merging or abs(net.mark[p]) != stamp:  # both children of a live chain stay
+                    _delete(net, c)
                 else:
-                    out_next[c] = keep_head
+                    net.out_next[c] = keep_head
                     keep_head = c
-                    mark[p] = -stamp  # this incoming chain already has its children
+                    net.mark[p] = -stamp  # this incoming chain already has its children
             c = nxt
-        out_head[d] = keep_head
-        if n_in[d] == 0:
+        net.out_head[d] = keep_head
+        if net.n_in[d] == 0:
             continue
         r = 0
-        c = in_head[d]
+        c = net.in_head[d]
         while c >= 0:
-            r = max(r, rank[ci[c, 0]])
-            c = in_next[c]
-        rank[d] = r + 1
-        if not merging or n_in[d] == 1:
-            c = in_head[d]
+            r = max(r, net.rank[net.ci[c, ORIGIN]])
+            c = net.in_next[c]
+        net.rank[d] = r + 1
+        if not merging or net.n_in[d] == 1:
+            c = net.in_head[d]
             while c >= 0:
-                if merging or mark[c] != -stamp:
-                    f, nx_, nz_ = cf[c, 0], cf[c, 1], cf[c, 2]
-                    sd = side[d]
-                    qx, qz = -nz_ * sd, nx_ * sd  # perpendicular, mirrored per defect
-                    c1, s1, c2, s2 = trig[d, 0], trig[d, 1], trig[d, 2], trig[d, 3]
-                    _emit(d, px[d], pz[d], f * wgt[d, 0], c1 * nx_ + s1 * qx, c1 * nz_ + s1 * qz, c, px, pz, a, fc, ci, cf,
-                          alive, in_next, in_prev, in_head, in_tail, n_in, out_next, out_head, rank, queue,
-                          dirty, seen, stack, st, merging, start, items, cell, w, h, gnx, gnz)
-                    _emit(d, px[d], pz[d], f * wgt[d, 1], c2 * nx_ - s2 * qx, c2 * nz_ - s2 * qz, c, px, pz, a, fc, ci, cf,
-                          alive, in_next, in_prev, in_head, in_tail, n_in, out_next, out_head, rank, queue,
-                          dirty, seen, stack, st, merging, start, items, cell, w, h, gnx, gnz)
-                c = in_next[c]
+                if merging or net.mark[c] != -stamp:
+                    f = net.cf[c, F]
+                    ax, ay, az, bx, by, bz = child_dirs(net.cf[c, NX], 0.0, net.cf[c, NZ], med.split, d, True)
+                    _emit(med, net, d, med.px[d], med.pz[d], f * med.split[W1, d], ax, az, c, fc, merging)
+                    _emit(med, net, d, med.px[d], med.pz[d], f * med.split[W2, d], bx, bz, c, fc, merging)
+                c = net.in_next[c]
         else:
             rx, rz = 0.0, 0.0
-            c = in_head[d]
+            c = net.in_head[d]
             while c >= 0:
-                rx += cf[c, 0] * cf[c, 1]
-                rz += cf[c, 0] * cf[c, 2]
-                c = in_next[c]
+                rx += net.cf[c, F] * net.cf[c, NX]
+                rz += net.cf[c, F] * net.cf[c, NZ]
+                c = net.in_next[c]
             f = math.hypot(rx, rz)
             if f > 0:
-                _emit(d, px[d], pz[d], f, rx / f, rz / f, -1, px, pz, a, fc, ci, cf, alive, in_next, in_prev, in_head,
-                      in_tail, n_in, out_next, out_head, rank, queue, dirty, seen, stack, st,
-                      merging, start, items, cell, w, h, gnx, gnz)
-    if st[4]:
-        return FULL, events, st[0], ci, cf, alive, n_in
-    return SETTLED, events, st[0], ci, cf, alive, n_in
+                _emit(med, net, d, med.px[d], med.pz[d], f, rx / f, rz / f, -1, fc, merging)
+    if st[OVERFLOW]:
+        return FULL, events
+    return SETTLED, events
 
 
-@numba.njit(cache=True)
-def _emit(origin, ox, oz, f, nx_, nz_, parent, px, pz, a, fc, ci, cf, alive, in_next, in_prev, in_head, in_tail,
-          n_in, out_next, out_head, rank, queue, dirty, seen, stack, st, merging,
-          start, items, cell, w, h, gnx, gnz):  # pragma: no cover - compiled
+@kernel
+def _emit(med, net, origin, ox, oz, f, nx_, nz_, parent, fc, merging):  # pragma: no cover - compiled
     """Cast a chain from ``origin``; it stops at the first defect that is not one of its
     ancestors (no cycles), at a wall, or at once if below the cutoff."""
-    cid = st[0]
-    if cid >= ci.shape[0]:
-        st[4] = 1
+    st = net.st
+    cid = st[N_CHAINS]
+    if cid >= net.ci.shape[0]:
+        st[OVERFLOW] = 1
         return
-    st[0] = cid + 1
-    m = px.shape[0]
-    ci[cid, 0], ci[cid, 2] = origin, parent
-    cf[cid, 0], cf[cid, 1], cf[cid, 2], cf[cid, 3], cf[cid, 4] = f, nx_, nz_, ox, oz
-    alive[cid] = True
-    out_next[cid] = out_head[origin]
-    out_head[origin] = cid
+    st[N_CHAINS] = cid + 1
+    m = med.px.shape[0]
+    ci, cf = net.ci, net.cf
+    ci[cid, ORIGIN], ci[cid, PARENT] = origin, parent
+    cf[cid, F], cf[cid, NX], cf[cid, NZ], cf[cid, X0], cf[cid, Z0] = f, nx_, nz_, ox, oz
+    net.alive[cid] = True
+    net.out_next[cid] = net.out_head[origin]
+    net.out_head[origin] = cid
     if f < fc:
-        ci[cid, 1] = DROPPED
-        cf[cid, 5], cf[cid, 6] = ox, oz
+        ci[cid, TARGET] = DROPPED
+        cf[cid, X1], cf[cid, Z1] = ox, oz
         return
     tmin = -1.0
     while True:
-        j, te, tw, wall = ray_cast(ox, oz, nx_, nz_, tmin, origin, px, pz, a, start, items, cell, w, h, gnx, gnz)
+        j, te, tw, wall = ray_cast(med, ox, oz, nx_, nz_, tmin, origin)
         if j < 0:
             break
         if merging:
             # a merged node's output depends on all its inputs: ancestry is through nodes
-            if not _is_ancestor(j, origin, m, ci, in_next, in_head, out_head, rank, seen, stack, st):
+            if not _is_ancestor(net, j, origin, m):
                 break
         elif not _in_lineage(j, parent, ci):
             # without merging every chain is on its own: its ancestors are its lineage
             break
         tmin = te  # pass through an ancestor
     if j >= 0:
-        ci[cid, 1] = j
-        cf[cid, 5], cf[cid, 6] = px[j], pz[j]
+        ci[cid, TARGET] = j
+        cf[cid, X1], cf[cid, Z1] = med.px[j], med.pz[j]
         # append to j's incoming list (arrival order)
-        in_next[cid], in_prev[cid] = -1, in_tail[j]
-        if in_tail[j] >= 0:
-            in_next[in_tail[j]] = cid
+        net.in_next[cid], net.in_prev[cid] = -1, net.in_tail[j]
+        if net.in_tail[j] >= 0:
+            net.in_next[net.in_tail[j]] = cid
         else:
-            in_head[j] = cid
-        in_tail[j] = cid
-        n_in[j] += 1
-        if not dirty[j]:
-            dirty[j] = True
-            queue[(st[1] + st[2]) % (m + 1)] = j
-            st[2] += 1
+            net.in_head[j] = cid
+        net.in_tail[j] = cid
+        net.n_in[j] += 1
+        _enqueue(net, j)
     else:
-        ci[cid, 1] = -1 - wall
-        cf[cid, 5], cf[cid, 6] = ox + tw * nx_, oz + tw * nz_
+        ci[cid, TARGET] = -1 - wall
+        cf[cid, X1], cf[cid, Z1] = ox + tw * nx_, oz + tw * nz_
 
 
-@numba.njit(cache=True)
-def _delete(c, ci, alive, in_next, in_prev, in_head, in_tail, n_in, queue, dirty, st):  # pragma: no cover
+@kernel(inline="always")
+def _enqueue(net, j):  # pragma: no cover - compiled
+    if not net.dirty[j]:
+        st = net.st
+        net.dirty[j] = True
+        net.queue[(st[Q_HEAD] + st[Q_LEN]) % net.queue.shape[0]] = j
+        st[Q_LEN] += 1
+
+
+@kernel
+def _delete(net, c):  # pragma: no cover - compiled
     """Delete chain c: its target loses an incoming chain and is queued for an update."""
-    alive[c] = False
-    t = ci[c, 1]
+    net.alive[c] = False
+    t = net.ci[c, TARGET]
     if t < 0:
         return
-    p, q = in_prev[c], in_next[c]
+    p, q = net.in_prev[c], net.in_next[c]
     if p >= 0:
-        in_next[p] = q
+        net.in_next[p] = q
     else:
-        in_head[t] = q
+        net.in_head[t] = q
     if q >= 0:
-        in_prev[q] = p
+        net.in_prev[q] = p
     else:
-        in_tail[t] = p
-    n_in[t] -= 1
-    if not dirty[t]:
-        dirty[t] = True
-        m1 = queue.shape[0]
-        queue[(st[1] + st[2]) % m1] = t
-        st[2] += 1
+        net.in_tail[t] = p
+    net.n_in[t] -= 1
+    _enqueue(net, t)
 
 
-@numba.njit(cache=True)
+@kernel
 def _in_lineage(j, parent, ci):  # pragma: no cover - compiled
     """Is defect j the origin of chain ``parent`` or of one of its forebears?"""
     p = parent
     while p >= 0:
-        if ci[p, 0] == j:
+        if ci[p, ORIGIN] == j:
             return True
-        p = ci[p, 2]
+        p = ci[p, PARENT]
     return False
 
 
-@numba.njit(cache=True)
-def _is_ancestor(j, node, m, ci, in_next, in_head, out_head, rank, seen, stack, st):  # pragma: no cover
+@kernel
+def _is_ancestor(net, j, node, m):  # pragma: no cover - compiled
     """Is defect j upstream of ``node`` (through alive incoming chains)?
 
     Pruned by rank (1 + the largest rank of a node's parents, set when the node is
@@ -479,13 +335,14 @@ def _is_ancestor(j, node, m, ci, in_next, in_head, out_head, rank, seen, stack, 
     the queue, but in a settled network every node was updated after its inputs last
     changed, so ranks grow along every chain and no cycle can remain.
     """
-    if in_head[j] < 0 and out_head[j] < 0:
+    if net.in_head[j] < 0 and net.out_head[j] < 0:
         return False  # a free defect is nobody's ancestor
-    rj = rank[j]
-    if rj >= rank[node]:
+    rj = net.rank[j]
+    if rj >= net.rank[node]:
         return False
-    st[3] += 1
-    stamp = st[3]
+    net.st[STAMP] += 1
+    stamp = net.st[STAMP]
+    stack = net.stack
     top = 0
     stack[0] = node
     while top >= 0:
@@ -493,18 +350,15 @@ def _is_ancestor(j, node, m, ci, in_next, in_head, out_head, rank, seen, stack, 
         top -= 1
         if k == j:
             return True
-        if k == m or seen[k] == stamp or rank[k] <= rj:
+        if k == m or net.seen[k] == stamp or net.rank[k] <= rj:
             continue
-        seen[k] = stamp
-        c = in_head[k]
+        net.seen[k] = stamp
+        c = net.in_head[k]
         while c >= 0:
             top += 1
-            stack[top] = ci[c, 0]
-            c = in_next[c]
+            stack[top] = net.ci[c, ORIGIN]
+            c = net.in_next[c]
     return False
-
-
-UNIT = 1  # samples per random stream: each sample has its own (see run.py)
 
 
 def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
@@ -531,9 +385,9 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
         ch = net.chains()
         _score(tally, k, ch, net.src)
         if tally.fields_on:
-            live = ch[ch[:, 1] != DROPPED]
-            seg = live[:, 7:9] - live[:, 5:7]
-            tally.track(np.full(live.shape[0], k), live[:, 5:7], live[:, 3:5], live[:, 2],
+            live = ch[ch[:, C_TARGET] != DROPPED]
+            seg = live[:, C_END] - live[:, C_START]
+            tally.track(np.full(live.shape[0], k), live[:, C_START], live[:, C_DIR], live[:, C_FORCE],
                         np.hypot(seg[:, 0], seg[:, 1]), rng)
         tally.n_events[k] = events
         if scene.tallies.network and k == 0:
@@ -559,14 +413,14 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
 def _score(tally: ChunkTally, k: int, ch: np.ndarray, src: int) -> None:
     """Book sample k: applied force (the source's chains), walls, cutoff losses."""
     sid = np.full(ch.shape[0], k)
-    fn = ch[:, 2:3] * ch[:, 3:5]
-    from_src = ch[:, 0] == src
+    fn = ch[:, C_FORCE, None] * ch[:, C_DIR]
+    from_src = ch[:, C_ORIGIN] == src
     tally.applied(sid[from_src], fn[from_src])
-    walls = (ch[:, 1] < 0) & (ch[:, 1] > -10)
-    dropped = ch[:, 1] == -10
+    walls = is_wall(ch[:, C_TARGET])
+    dropped = ch[:, C_TARGET] == DROPPED
     if np.any(walls):
-        w = (-1 - ch[walls, 1]).astype(np.intp)
-        tally.absorbed(k, w, ch[walls, 7:9], ch[walls, 3:5], ch[walls, 2])
+        tally.absorbed(k, wall_of(ch[walls, C_TARGET]).astype(np.intp), ch[walls, C_END], ch[walls, C_DIR],
+                       ch[walls, C_FORCE])
     if np.any(dropped):
         tally.dropped(sid[dropped], fn[dropped])
     tally.close(k)

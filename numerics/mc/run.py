@@ -1,18 +1,16 @@
-"""Runs: chunks, seeds, executors, checkpoints and resume; the engines hold no I/O.
+"""Runs: chunks, seeds, executors and checkpoints; the engines hold no I/O.
 
 Randomness is fixed per *unit* of samples, not per chunk: unit ``j`` (one sample of a
 frozen medium, ``annealed.UNIT`` = 4096 samples of an annealed one) draws from
 ``SeedSequence(seed, spawn_key=(j,))`` (bit generator SFC64); a chunk (the unit of
 work and of checkpoints) is a whole number of units, and chunk results are reduced in
 order.  So the same seed gives the same numbers bit for bit whatever the number of
-workers and the chunk size.  Each finished chunk is written at once (atomically), and
-``resume`` runs only the chunks that are missing.
+workers and the chunk size.  Each finished chunk is saved at once (``store.RunStore``),
+and ``resume`` runs only the chunks that are missing.
 """
 from __future__ import annotations
 
-import json
 import math
-import os
 import sys
 import time
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
@@ -23,9 +21,11 @@ import numpy as np
 
 from chainsplit import __version__
 
-from . import annealed
+from . import tallies
 from .scene import Scene, from_dict
-from .tallies import bottom_profile, combine, statistics
+from .store import RunStore
+
+__all__ = ["DEFAULT_CHUNK", "RunResult", "run"]
 
 #: samples per chunk (the unit of work and of checkpoints), by medium
 DEFAULT_CHUNK = {"annealed": 16384, "frozen": 4}
@@ -34,6 +34,7 @@ DEFAULT_CHUNK = {"annealed": 16384, "frozen": 4}
 def engine(scene: Scene):
     """The engine module of the scene's medium (``simulate_chunk`` and ``UNIT``)."""
     if scene.medium.kind == "annealed":
+        from . import annealed
         return annealed
     from . import frozen
     return frozen
@@ -44,9 +45,8 @@ def _chunk_task(scene_dict: dict, entropy: int, index: int, n: int, chunk: int) 
     scene = from_dict(scene_dict, scene_dict.get("name", "scene"))
     eng = engine(scene)
     first = index * chunk // eng.UNIT
-    # SFC64: numpy's fastest bit generator here (about 1 ns a double less than PCG64, 5 %
-    # of the annealed engine's time); its 64-bit counter keeps distinct streams apart for
-    # at least 2^64 draws (numpy's documentation), far beyond any run
+    # SFC64: the fastest of numpy's bit generators here; its 64-bit counter keeps distinct
+    # streams apart for at least 2^64 draws (numpy's documentation), far beyond any run
     rngs = [np.random.Generator(np.random.SFC64(np.random.SeedSequence(entropy, spawn_key=(j,))))
             for j in range(first, first + math.ceil(n / eng.UNIT))]
     t0 = time.perf_counter()
@@ -56,6 +56,12 @@ def _chunk_task(scene_dict: dict, entropy: int, index: int, n: int, chunk: int) 
 
 @dataclass
 class RunResult:
+    """A finished run: its scene, seed and sizes, and the tallies, read by name.
+
+    ``data`` holds the raw tallies (their layout is ``tallies``' business); use the
+    methods to read them.
+    """
+
     scene: Scene
     seed: int
     samples: int
@@ -66,49 +72,52 @@ class RunResult:
 
     def summary(self) -> dict:
         """The JSON record of the run (the CLI prints it with --json)."""
-        d = self.data
-        unsettled = d["unsettled"].astype(bool) if "unsettled" in d else np.zeros(self.samples, bool)
-        out = {"scene": self.scene.to_dict(), "seed": self.seed, "samples": self.samples,
-               "chunk": self.chunk, "version": __version__,
-               "wall_seconds": round(self.wall_seconds, 4),
-               "engine_seconds": round(self.cpu_seconds, 4),
-               # an unsettled network is scored as it stands, with chains still pending,
-               # so its ledger need not close: reported apart
-               "ledger_residual": float(np.max(d["ledger_residual"][~unsettled], initial=0.0)),
-               "ledger_residual_mean_vec": [float(v) for v in d["ledger_residual_vec"].mean(axis=0)],
-               "ledger_residual_mean_vec_error": [float(v) for v in
-                                                  d["ledger_residual_vec"].std(axis=0, ddof=1) / math.sqrt(self.samples)]
-               if self.samples > 1 else None,
-               "capped_samples": int(np.sum(d["capped"])),
-               "events_mean": float(np.mean(d["events"]))}
-        names = ("top", "bottom", "left", "right", "front", "back")
-        out["walls_mean_force"] = {names[k]: [float(v) for v in d["walls"][:, k].mean(axis=0)]
-                                   for k in range(d["walls"].shape[1])}
-        out["dropped_mean_force"] = [float(v) for v in d["dropped"].mean(axis=0)]
-        if "bottom_integral" in d:
-            st = statistics(d["bottom_integral"], self.cpu_seconds)
-            out["bottom_integral"] = st["mean"]
-            out["bottom_integral_error"] = st["se"]
-            out["bottom_integral_stats"] = st
-        for key in ("unsettled", "order_differs", "retried"):
-            if key in d:
-                out[key] = int(np.sum(d[key]))
-        if np.any(unsettled):
-            out["ledger_residual_unsettled"] = float(np.max(d["ledger_residual"][unsettled]))
-            if "bottom_integral" in d and np.sum(~unsettled) > 1:
-                b = d["bottom_integral"][~unsettled]
-                out["bottom_integral_settled_only"] = [float(b.mean()), float(b.std(ddof=1) / math.sqrt(b.size))]
-        if "order_delta_bottom" in d:
-            # what the processing order does: largest change of a bin, and the change of
-            # the mean bottom integral (shuffled minus first-in-first-out) with its error
-            out["order_delta_bottom_max"] = float(np.nanmax(d["order_delta_bottom"], initial=0.0))
-            di = d["order_delta_integral"][np.isfinite(d["order_delta_integral"])]
-            if di.size > 1:
-                out["order_delta_integral_mean"] = [float(di.mean()), float(di.std(ddof=1) / math.sqrt(di.size))]
-        return out
+        return {"scene": self.scene.to_dict(), "seed": self.seed, "samples": self.samples,
+                "chunk": self.chunk, "version": __version__,
+                "wall_seconds": round(self.wall_seconds, 4),
+                "engine_seconds": round(self.cpu_seconds, 4)} | tallies.summarize(self.data, self.samples,
+                                                                                   self.cpu_seconds)
 
     def profile(self) -> dict:
-        return bottom_profile(self.data, self.scene)
+        """The bottom response G(x, h) per bin (see ``tallies.bottom_profile``)."""
+        return tallies.bottom_profile(self.data, self.scene)
+
+    def bottom_integral(self) -> tallies.Estimate:
+        return tallies.bottom_integral(self.data)
+
+    def bottom_samples(self) -> np.ndarray:
+        """Every sample's bottom stress per bin, shape (samples, bins) (the scene must keep
+        them: ``tallies.bottom_samples = true``)."""
+        if "bottom_samples" not in self.data:
+            raise ValueError("this run did not keep the samples' profiles (tallies.bottom_samples = false)")
+        return self.data["bottom_samples"]
+
+    def wall_force(self, wall: str, per_sample: bool = False):
+        """Mean force vector on a wall per sample ('top', 'bottom', 'left', 'right', ...),
+        an Estimate; with ``per_sample``, every sample's force vector, shape (samples, dim)."""
+        return tallies.wall_force(self.data, wall, per_sample)
+
+    def dropped_force(self) -> tallies.Estimate:
+        """Mean force vector dropped by the cutoff per sample."""
+        return tallies.dropped_force(self.data)
+
+    def field(self, name: str) -> tallies.Estimate:
+        """A field tally per cell, shape (nz, nx) (one of ``tallies.FIELDS``)."""
+        return tallies.field(self.data, self.scene, name)
+
+    def per_sample(self, name: str) -> np.ndarray:
+        """A per-sample record: 'ledger_residual', 'events', 'unsettled', 'retried', ..."""
+        if name in tallies.SUMMED or name not in self.data:
+            raise ValueError(f"{name!r} is not a per-sample record of this run")
+        return self.data[name]
+
+    def network(self) -> dict:
+        """The first sample's network (``tallies.network = true``): chains by column name
+        (see ``frozen.CHAIN_COLUMNS``), defect centres and types (0 free, 1 split, 2 merge)."""
+        from .frozen import CHAIN_COLUMNS
+        ch = self.data["network_chains"]
+        return {"chains": {c: ch[:, k] for k, c in enumerate(CHAIN_COLUMNS)},
+                "defects": self.data["network_defects"], "types": self.data["network_types"]}
 
 
 def run(scene: Scene, samples: int, seed: int | None = None, workers: int = 1,
@@ -124,7 +133,7 @@ def run(scene: Scene, samples: int, seed: int | None = None, workers: int = 1,
     workers : int >= 1; processes when no ``executor`` is given
     out : folder for chunk files, ``results.npz`` and ``run.json`` (None: in memory)
     resume : reuse the chunk files already in ``out`` (must match scene and seed)
-    chunk : samples per chunk (the unit of randomness); default by medium
+    chunk : samples per chunk (a multiple of the unit of randomness); default by medium
     executor : any ``concurrent.futures.Executor`` (e.g. a dask client's executor)
     progress : show a tqdm progress bar on stderr
     """
@@ -144,30 +153,10 @@ def run(scene: Scene, samples: int, seed: int | None = None, workers: int = 1,
     n_chunks = math.ceil(samples / chunk)
     sizes = [min(chunk, samples - i * chunk) for i in range(n_chunks)]
     sdict = scene.to_dict()
-    outdir = Path(out) if out else None
-    done: dict[int, dict] = {}
-    times: dict[int, float] = {}
-    if outdir:
-        (outdir / "chunks").mkdir(parents=True, exist_ok=True)
-        meta = {"scene": sdict, "seed": seed, "chunk": chunk, "version": __version__}
-        mfile = outdir / "chunks" / "meta.json"
-        if resume and mfile.exists():
-            old = json.loads(mfile.read_text())
-            if old != meta:
-                raise ValueError(f"--resume: {outdir} holds a run with another scene, seed, chunk size "
-                                 f"or package version ({old.get('version')}; this is {__version__})")
-            for i in range(n_chunks):
-                f = outdir / "chunks" / f"chunk_{i:06d}.npz"
-                if f.exists():
-                    with np.load(f) as z:
-                        done[i] = {k: z[k] for k in z.files if k != "_seconds"}
-                        times[i] = float(z["_seconds"])
-                        if int(np.sum(done[i]["n"])) != sizes[i]:
-                            del done[i], times[i]
-        else:
-            for f in (outdir / "chunks").glob("chunk_*.npz"):
-                f.unlink()
-        mfile.write_text(json.dumps(meta))
+    store = RunStore(out) if out else None
+    done: dict[int, tuple[dict, float]] = {}
+    if store:
+        done = store.open({"scene": sdict, "seed": seed, "chunk": chunk, "version": __version__}, sizes, resume)
     todo = [i for i in range(n_chunks) if i not in done]
     bar = None
     if progress and todo:
@@ -176,11 +165,9 @@ def run(scene: Scene, samples: int, seed: int | None = None, workers: int = 1,
     t0 = time.perf_counter()
 
     def finish(i, res, sec):
-        done[i], times[i] = res, sec
-        if outdir:
-            tmp = outdir / "chunks" / f".chunk_{i:06d}.tmp.npz"
-            np.savez(tmp, _seconds=np.array(sec), **res)
-            os.replace(tmp, outdir / "chunks" / f"chunk_{i:06d}.npz")
+        done[i] = (res, sec)
+        if store:
+            store.save_chunk(i, res, sec)
         if bar:
             bar.update(sizes[i])
 
@@ -200,19 +187,8 @@ def run(scene: Scene, samples: int, seed: int | None = None, workers: int = 1,
     if bar:
         bar.close()
     wall = time.perf_counter() - t0
-    data = combine([done[i] for i in range(n_chunks)])
-    result = RunResult(scene, seed, samples, chunk, data, wall, sum(times.values()))
-    if outdir:
-        np.savez(outdir / "results.npz", **data)
-        (outdir / "run.json").write_text(json.dumps(result.summary(), indent=2, default=_json_default))
+    data = tallies.combine([done[i][0] for i in range(n_chunks)])
+    result = RunResult(scene, seed, samples, chunk, data, wall, sum(done[i][1] for i in range(n_chunks)))
+    if store:
+        store.finish(data, result.summary())
     return result
-
-
-def _json_default(o):
-    if isinstance(o, (np.integer,)):
-        return int(o)
-    if isinstance(o, (np.floating,)):
-        return float(o)
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(type(o).__name__)

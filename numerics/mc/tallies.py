@@ -5,20 +5,42 @@ and every convergence statistic comes from independent samples) and per-bin sums
 absorbed chain is booked by :func:`score_exit` and a finished sample folded in by
 :func:`close_sample`, compiled functions that the annealed kernel calls directly and the
 frozen engine through :meth:`ChunkTally.absorbed` and :meth:`ChunkTally.close`.
-:func:`statistics` turns per-sample scores into mean, standard error and the checks a
+:func:`convergence` turns per-sample scores into mean, standard error and the checks a
 transport code uses to decide whether a tally can be trusted (MCNP's: relative error,
 variance of the variance, figure of merit over the run, slope of the tail of the largest
 scores), with a plain verdict.
+
+This module alone knows how the tallies are laid out in arrays.  Everything else reads
+them by name, through the functions at the end (:func:`wall_force`, :func:`field`,
+:func:`bottom_profile`, ...) that ``RunResult`` offers as methods.
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
-import numba
 import numpy as np
 
-from .geometry import Box
+from ..jit import kernel
+from .geometry import BOTTOM, WALL_NAMES, Box
 from .scene import Scene
+
+__all__ = ["FIELDS", "ChunkTally", "Estimate", "bottom_integral", "bottom_profile", "combine", "convergence",
+           "dropped_force", "field", "summarize", "wall_force"]
+
+#: the field tallies, in their order in the arrays: T[g] = (1/V) sum f l g(n) per cell
+#: for g = 1, n_x, n_z, n_x n_x, n_x n_z, n_z n_z; in the paper's normalization
+#: p = T[1]/D, J = T[n]/D, sigma = T[n n]
+FIELDS = ("p", "J_x", "J_z", "sigma_xx", "sigma_xz", "sigma_zz")
+_FIELD_OVER_D = {"p", "J_x", "J_z"}
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """A tallied quantity: mean and standard error (arrays or floats, same shape)."""
+
+    mean: object
+    error: object
 
 
 def _add_at(target: np.ndarray, rows: np.ndarray, cols, values: np.ndarray) -> None:
@@ -98,7 +120,7 @@ class ChunkTally:
         nx_, nz_ = dirs[:, 0], dirs[:, -1]
         fl = f * ell
         ncell = self.nx * self.nz
-        for k, g in enumerate((1.0, nx_, nz_, nx_ * nx_, nx_ * nz_, nz_ * nz_)):
+        for k, g in enumerate((1.0, nx_, nz_, nx_ * nx_, nx_ * nz_, nz_ * nz_)):  # the order of FIELDS
             _add_at(self.fields, sid, k * ncell + cell, fl * g)
 
     # result --------------------------------------------------------------------
@@ -132,7 +154,7 @@ class ChunkTally:
         return np.stack([a[i:i + self.unit].sum(axis=0) for i in range(0, self.n, self.unit)])
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def score_exit(walls_k, row, wall, x, y, nx, ny, nz, f, w, planar):  # pragma: no cover - compiled
     """Book one chain absorbed at ``wall`` at (x, y) with direction n and force f: its
     force vector on that wall (``walls_k``: shape (walls, dim) of its sample) and, at the
@@ -150,7 +172,7 @@ def score_exit(walls_k, row, wall, x, y, nx, ny, nz, f, w, planar):  # pragma: n
         walls_k[wall, 2] += f * nz
     bins = (row.shape[0] - 1) // 2
     g = f * abs(nz)
-    if wall != 1 or bins == 0 or not g > 0.0:
+    if wall != BOTTOM or bins == 0 or not g > 0.0:
         return
     if planar:
         c = (x + w) / (2 * w)
@@ -166,7 +188,7 @@ def score_exit(walls_k, row, wall, x, y, nx, ny, nz, f, w, planar):  # pragma: n
     row[b] += g
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def close_sample(row, bsum, bsumsq, integral, rows, k):  # pragma: no cover - compiled
     """Fold the finished sample k's profile (``row``, see :func:`score_exit`) into its
     unit's sums (in sample order, so grouping samples into chunks changes nothing), record
@@ -186,7 +208,7 @@ def close_sample(row, bsum, bsumsq, integral, rows, k):  # pragma: no cover - co
     integral[k] = tot
 
 
-@numba.njit(cache=True)
+@kernel
 def _exits(walls_k, row, wall, end, dirs, f, w):  # pragma: no cover - compiled
     planar = end.shape[1] == 2
     for i in range(f.shape[0]):
@@ -220,7 +242,7 @@ def combine(chunks: list[dict]) -> dict:
     return out
 
 
-def statistics(x: np.ndarray, seconds: float | None = None, cumulative_points: int = 10) -> dict:
+def convergence(x: np.ndarray, seconds: float | None = None, cumulative_points: int = 10) -> dict:
     """Mean, standard error and MCNP-style convergence checks of per-sample scores.
 
     Returns a dict with ``mean``, ``se``, ``rel_error`` (R), ``vov`` (variance of the
@@ -282,6 +304,90 @@ def statistics(x: np.ndarray, seconds: float | None = None, cumulative_points: i
     res["problems"] = problems
     res["trustworthy"] = not problems
     return res
+
+
+def _per_sample(a: np.ndarray) -> Estimate:
+    """Mean over samples (axis 0) and its standard error."""
+    n = a.shape[0]
+    se = a.std(axis=0, ddof=1) / math.sqrt(n) if n > 1 else np.full(a.shape[1:], np.inf)
+    return Estimate(a.mean(axis=0), se)
+
+
+def wall_force(result: dict, wall: str, per_sample: bool = False):
+    """Mean force vector absorbed by ``wall`` (one of ``WALL_NAMES`` present in the box),
+    per sample, with its standard error (components x, [y,] z); with ``per_sample`` the
+    force vector of every sample, shape (samples, dim)."""
+    walls = result["walls"]
+    names = WALL_NAMES[:walls.shape[1]]
+    if wall not in names:
+        raise ValueError(f"wall must be one of {names}, got {wall!r}")
+    f = walls[:, names.index(wall)]
+    return f if per_sample else _per_sample(f)
+
+
+def dropped_force(result: dict) -> Estimate:
+    """Mean force vector dropped by the cutoff, per sample (components x, [y,] z)."""
+    return _per_sample(result["dropped"])
+
+
+def bottom_integral(result: dict) -> Estimate:
+    """Integral of the bottom stress per sample: mean and standard error."""
+    b = result["bottom_integral"]
+    return Estimate(float(b.mean()), float(b.std(ddof=1) / math.sqrt(b.size)) if b.size > 1 else math.inf)
+
+
+def field(result: dict, scene: Scene, name: str) -> Estimate:
+    """A field tally (one of :data:`FIELDS`) per cell, shape (nz, nx): mean and standard
+    error over samples, per unit area (2-D) of the cell."""
+    if name not in FIELDS:
+        raise ValueError(f"field must be one of {FIELDS}, got {name!r}")
+    nx, nz = scene.tallies.field_cells
+    V = (scene.geometry.width / nx) * (scene.geometry.height / nz)
+    n = int(result["n"])
+    k = FIELDS.index(name)
+    m = result["fields_sum"].reshape(6, nz, nx)[k] / n
+    var = np.maximum(result["fields_sumsq"].reshape(6, nz, nx)[k] / n - m ** 2, 0) / (n - 1)
+    scale = V * (scene.geometry.dim if name in _FIELD_OVER_D else 1)
+    return Estimate(m / scale, np.sqrt(var) / scale)
+
+
+def summarize(result: dict, samples: int, seconds: float) -> dict:
+    """The tallies' part of a run's JSON record."""
+    d = result
+    unsettled = d["unsettled"].astype(bool) if "unsettled" in d else np.zeros(samples, bool)
+    out = {  # an unsettled network is scored as it stands, with chains still pending, so
+             # its ledger need not close: reported apart
+           "ledger_residual": float(np.max(d["ledger_residual"][~unsettled], initial=0.0)),
+           "ledger_residual_mean_vec": [float(v) for v in d["ledger_residual_vec"].mean(axis=0)],
+           "ledger_residual_mean_vec_error": [float(v) for v in
+                                              d["ledger_residual_vec"].std(axis=0, ddof=1) / math.sqrt(samples)]
+           if samples > 1 else None,
+           "capped_samples": int(np.sum(d["capped"])),
+           "events_mean": float(np.mean(d["events"]))}
+    out["walls_mean_force"] = {WALL_NAMES[k]: [float(v) for v in d["walls"][:, k].mean(axis=0)]
+                               for k in range(d["walls"].shape[1])}
+    out["dropped_mean_force"] = [float(v) for v in d["dropped"].mean(axis=0)]
+    if "bottom_integral" in d:
+        st = convergence(d["bottom_integral"], seconds)
+        out["bottom_integral"] = st["mean"]
+        out["bottom_integral_error"] = st["se"]
+        out["bottom_integral_stats"] = st
+    for key in ("unsettled", "order_differs", "retried"):
+        if key in d:
+            out[key] = int(np.sum(d[key]))
+    if np.any(unsettled):
+        out["ledger_residual_unsettled"] = float(np.max(d["ledger_residual"][unsettled]))
+        if "bottom_integral" in d and np.sum(~unsettled) > 1:
+            b = d["bottom_integral"][~unsettled]
+            out["bottom_integral_settled_only"] = [float(b.mean()), float(b.std(ddof=1) / math.sqrt(b.size))]
+    if "order_delta_bottom" in d:
+        # what the processing order does: largest change of a bin, and the change of
+        # the mean bottom integral (shuffled minus first-in-first-out) with its error
+        out["order_delta_bottom_max"] = float(np.nanmax(d["order_delta_bottom"], initial=0.0))
+        di = d["order_delta_integral"][np.isfinite(d["order_delta_integral"])]
+        if di.size > 1:
+            out["order_delta_integral_mean"] = [float(di.mean()), float(di.std(ddof=1) / math.sqrt(di.size))]
+    return out
 
 
 def bottom_profile(result: dict, scene: Scene) -> dict:

@@ -8,7 +8,7 @@ import pytest
 from chainsplit.cli import main
 from chainsplit.numerics.mc.run import run
 from chainsplit.numerics.mc.scene import SceneError, from_dict, load
-from chainsplit.numerics.mc.tallies import statistics
+from chainsplit.numerics.mc.tallies import convergence
 
 
 def annealed(**sections):
@@ -62,8 +62,19 @@ def test_shipped_scenes_and_overrides():
 def test_ledger_closes_frozen_with_merging():
     r = run(frozen(), 6, seed=4)
     assert np.max(r.data["ledger_residual"]) < 1e-12
-    # unsettled samples are never dropped silently: the run reports how many there were
-    assert r.summary()["unsettled"] == int(np.sum(r.data["unsettled"]))
+
+
+def test_unsettled_samples_are_scored_and_counted():
+    # a work cap far below what a settle needs: no sample can settle, and every one of
+    # them is still scored (its bottom integral recorded) and counted, never dropped
+    s = frozen(h=80.0)
+    s.source.kind = "uniform"   # 30 chains: a settle needs thousands of updates
+    s.effects.max_events, s.effects.retries = 100, 1
+    r = run(s, 4, seed=4)
+    sm = r.summary()
+    assert sm["unsettled"] == 4 and np.all(r.per_sample("retried") == 1)
+    assert np.all(r.per_sample("events") == 101)   # stopped at the cap + 1st update over it
+    assert r.per_sample("bottom_integral").shape == (4,) and "ledger_residual_unsettled" in sm
 
 
 def test_ledger_closes_annealed_full_branching_with_cutoff():
@@ -110,8 +121,8 @@ def test_error_bars_cover_truth_at_stated_rate():
     runs = 120
     for k in range(runs):
         r = run(scene, 40, seed=100 + k)
-        z = r.data["walls"][:, 0, -1] + r.data["walls"][:, 1, -1]
-        st = statistics(z)
+        z = r.wall_force("top", per_sample=True)[:, -1] + r.wall_force("bottom", per_sample=True)[:, -1]
+        st = convergence(z)
         inside1 += abs(st["mean"] - 1) < st["se"]
         inside2 += abs(st["mean"] - 1) < 2 * st["se"]
     # binomial 99.9% bands around 68.3% and 95.4% for 120 runs
@@ -130,9 +141,9 @@ def test_supercritical_scene_is_flagged():
     assert any("tail" in p or "variance" in p or "R " in p or "relative" in p for p in st["problems"])
 
 
-def test_statistics_on_a_benign_case():
+def test_convergence_statistics_on_a_benign_case():
     x = np.random.default_rng(0).normal(5, 1, 20000)
-    st = statistics(x, seconds=1.0)
+    st = convergence(x, seconds=1.0)
     assert st["trustworthy"] and abs(st["mean"] - 5) < 4 * st["se"]
 
 
@@ -180,14 +191,17 @@ def test_frozen_network_types_and_order_report():
 
 
 def test_frozen_uniform_load_and_fields():
-    from chainsplit.numerics.mc.frozen import Network, place_defects, source_rows
+    from chainsplit.numerics.mc.defects import place_defects
+    from chainsplit.numerics.mc.frozen import C_DIR, C_END, C_FORCE, C_START, Network
+    from chainsplit.numerics.mc.geometry import source_chains
     s = frozen(h=40.0)
     s.source.kind, s.source.spacing = "uniform", 6.0
     s.tallies.fields = True
-    rows = source_rows(s, np.random.default_rng(0))
-    # a comb across the full width 120, 6 apart, sharing the unit force
-    assert rows.shape[0] == 20 and np.sum(rows[:, 0]) == pytest.approx(1.0, abs=1e-15)
-    assert np.allclose(np.diff(rows[:, 3]), 6.0) and np.all(np.abs(rows[:, 3]) <= 60)
+    sid, pos, dirs, f = source_chains(s, np.random.default_rng(0), 2)
+    # per sample, a comb across the full width 120, 6 apart, sharing the unit force
+    assert np.sum(sid == 0) == 20 and np.sum(f[sid == 1]) == pytest.approx(1.0, abs=1e-15)
+    x = pos[sid == 0, 0]
+    assert np.allclose(np.diff(x), 6.0) and np.all(np.abs(x) <= 60) and np.all(dirs[:, -1] == 1)
     r = run(s, 3, seed=8)
     assert np.max(r.data["ledger_residual"]) < 1e-12
     # the track-length field puts each segment's f * length in one cell: the grid total
@@ -197,11 +211,12 @@ def test_frozen_uniform_load_and_fields():
     net = Network(s, rng, d)
     assert net.settle()[0]
     ch = net.chains()
-    fl = np.sum(ch[:, 2] * np.hypot(ch[:, 7] - ch[:, 5], ch[:, 8] - ch[:, 6]))
+    seg = ch[:, C_END] - ch[:, C_START]
+    fl = np.sum(ch[:, C_FORCE] * np.hypot(seg[:, 0], seg[:, 1]))
     from chainsplit.numerics.mc.tallies import ChunkTally
     t = ChunkTally(s, 1)
-    seg = ch[:, 7:9] - ch[:, 5:7]
-    t.track(np.zeros(ch.shape[0], int), ch[:, 5:7], ch[:, 3:5], ch[:, 2], np.hypot(seg[:, 0], seg[:, 1]), rng)
+    t.track(np.zeros(ch.shape[0], int), ch[:, C_START], ch[:, C_DIR], ch[:, C_FORCE], np.hypot(seg[:, 0], seg[:, 1]),
+            rng)
     assert t.fields[0, 0].sum() == pytest.approx(fl, rel=1e-12) and fl > 40.0
 
 
