@@ -55,9 +55,6 @@ class Angle:
         # evaluated once: the Monte Carlo engines read their angles in every block
         return float(sp.N(self.expr, 20))
 
-    def degrees(self) -> float:
-        return float(sp.N(self.expr * 180 / sp.pi, 20))
-
 
 def parse_angle(value, name: str = "theta_max", lo=0, hi=_HALF_PI) -> Angle:
     """Read an angle (strings and numbers are parsed once: SymPy's checks cost ~1 ms,

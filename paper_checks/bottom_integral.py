@@ -29,7 +29,7 @@ def run(ctx: Context) -> list[Check]:
         variants += [("frozen, merging, cutoff 1e-4", "fig4", ("effects.cutoff=1e-4",), n),
                      ("frozen, merging, 2w = 2400 (Figure 5's box)", "fig5", ("geometry.height=400",), 100),
                      ("frozen, no merging, 2w = 500", "fig4", ("effects.merging=false", "geometry.height=400"), 200),
-                     # 1000 samples of the 1000-wide box took 9.5 min of the full run
+                     # 400 samples: a sample of the 1000-wide box costs about half a second
                      ("frozen, merging, 2w = 1000", "fig4", ("geometry.width=1000",), 400)]
     rows = []
     for label, scene, ov, k in variants:

@@ -50,6 +50,16 @@ def profile_width(x: np.ndarray, g: np.ndarray) -> float:
     return float(math.sqrt(np.sum(w * x * x) / np.sum(w)))
 
 
+def power_law_fit(x: np.ndarray, y: np.ndarray, err: np.ndarray) -> tuple[float, float, float]:
+    """Weighted least squares of log y = slope log x + c (weights from the relative errors
+    err / y): returns (slope, its standard error, c)."""
+    A = np.vstack([np.log(x), np.ones_like(x)]).T
+    W = np.diag(1 / (err / y) ** 2)
+    cov = np.linalg.inv(A.T @ W @ A)
+    slope, icpt = cov @ A.T @ W @ np.log(y)
+    return float(slope), math.sqrt(cov[0, 0]), float(icpt)
+
+
 def plt():
     import matplotlib
     matplotlib.use("Agg")

@@ -1,11 +1,9 @@
 """Figure 5: width against h (2w = 2400) and the shape at large h against G_e and a Gaussian."""
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from .common import Check, elastic, plt, profile_width, verdict
+from .common import Check, elastic, plt, power_law_fit, profile_width, verdict
 from .simulations import Context
 
 HEIGHTS_QUICK = (50, 100, 200)
@@ -41,11 +39,7 @@ def run(ctx: Context) -> list[Check]:
     hs = np.array([r[0] for r in rows], float)
     ws = np.array([r[1] for r in rows])
     es = np.array([r[2] for r in rows])
-    A = np.vstack([np.log(hs), np.ones_like(hs)]).T
-    W = np.diag(1 / (es / ws) ** 2)
-    cov = np.linalg.inv(A.T @ W @ A)
-    slope, icpt = cov @ A.T @ W @ np.log(ws)
-    slope_err = math.sqrt(cov[0, 0])
+    slope, slope_err, icpt = power_law_fit(hs, ws, es)
     # shape at the largest h
     h, _, _, r = rows[-1]
     prof = r.profile()

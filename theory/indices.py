@@ -18,21 +18,12 @@ compares tensor equations with ordinary SymPy.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from itertools import count
 from typing import Callable, Iterable, Iterator, Mapping
 
 import sympy as sp
 
 #: The dimension of space, kept symbolic throughout the derivation.
 D = sp.Symbol("D", positive=True)
-
-_fresh = count()
-
-
-def fresh_index(prefix: str = "s") -> str:
-    """Return an index label never used before (for summation dummies)."""
-    return f"{prefix}{next(_fresh)}"
-
 
 @dataclass(frozen=True, order=True)
 class Factor:

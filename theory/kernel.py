@@ -2,7 +2,7 @@
 
 A chain of force ``f`` along ``n'`` splits into children ``(f_i, n_i)`` with
 ``f n' = sum_i f_i n_i``.  With weights ``w_i = f_i / f`` and ``c_i = n_i . n'`` the three
-force-weighted moments that the hydrodynamics needs are (see NOTES.md §1)::
+force-weighted moments that the hydrodynamics needs are (see docs/physics.md §1)::
 
     a0 = E[sum_i w_i],   a1 = E[sum_i w_i c_i] = 1,   a2 = E[sum_i w_i c_i^2].
 

@@ -27,7 +27,7 @@ def _rate(scene, samples, repeats):
     for k in range(repeats):
         t0 = time.perf_counter()
         r = run(scene, samples, seed=1 + k)
-        rates.append(float(r.data["events"].sum()) / (time.perf_counter() - t0))
+        rates.append(float(r.per_sample("events").sum()) / (time.perf_counter() - t0))
     return statistics.median(rates), min(rates), max(rates)
 
 
@@ -73,7 +73,7 @@ def mc_bench(quick: bool = False) -> dict:
         # the paper's Figure 4 workload itself: h = 400, 1000 samples, 2 workers
         t, r = _timed(load("fig4"), 1000, workers=2, repeats=1)
         out["fig4_h400_1000_samples_2_workers_seconds"] = t
-        out["fig4_h400_unsettled_of_1000"] = int(np.sum(r.data["unsettled"]))
+        out["fig4_h400_unsettled_of_1000"] = int(np.sum(r.per_sample("unsettled")))
     out["max_rss_MB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     out["max_rss_children_MB"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     return out

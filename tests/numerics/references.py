@@ -57,7 +57,7 @@ def independent_beta(th, dps):
 
 
 def nu(dim, alpha, beta):
-    """The notes' cancellation-free form (NOTES.md §2), typed here independently."""
+    """The notes' cancellation-free form (docs/physics.md §2), typed here independently."""
     with mp.workdps(80):
         if mp.isinf(alpha):
             return mp.mpf(3) / (dim - 1)

@@ -15,7 +15,7 @@ def test_poisson_equals_paper_formula():
 
 
 def test_poisson_cancellation_free_form():
-    # NOTES.md §2, typed here as the independent statement to check against
+    # docs/physics.md §2, typed here as the independent statement to check against
     notes = (3 * alpha + (D + 2) * beta) / ((D - 1) * (alpha + (D + 2) * beta))
     assert sp.simplify(el.poisson_alpha_beta() - notes) == 0
 

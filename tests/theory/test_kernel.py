@@ -58,13 +58,13 @@ def test_scaled_integrands_finite_at_zero_and_equal_elsewhere(make):
         sc = kernel.scaled(integ, s.variables, nv)
         f = sp.lambdify((kernel.theta_M, *nv), sc, "mpmath")
         g = sp.lambdify(s.variables, integ, "mpmath")
-        mp.mp.dps = 30
-        for th in (mp.mpf("0.7"), mp.mpf("1e-200")):
-            ts = [mp.mpf("0.3"), mp.mpf("0.8")][: len(nv)]
-            if th > 1e-10:
-                assert abs(f(th, *ts) - g(*[th * x for x in ts]) / th ** 2) < mp.mpf(10) ** -25
-            assert mp.isfinite(f(th, *ts)) and f(th, *ts) > 0
-        assert mp.isfinite(f(0, *[mp.mpf("0.5")] * len(nv)))
+        with mp.workdps(30):
+            for th in (mp.mpf("0.7"), mp.mpf("1e-200")):
+                ts = [mp.mpf("0.3"), mp.mpf("0.8")][: len(nv)]
+                if th > 1e-10:
+                    assert abs(f(th, *ts) - g(*[th * x for x in ts]) / th ** 2) < mp.mpf(10) ** -25
+                assert mp.isfinite(f(th, *ts)) and f(th, *ts) > 0
+            assert mp.isfinite(f(0, *[mp.mpf("0.5")] * len(nv)))
 
 
 @pytest.mark.parametrize("dim", [2, 3])

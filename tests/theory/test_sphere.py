@@ -10,7 +10,7 @@ from chainsplit.theory.indices import D, component
 
 @pytest.mark.parametrize("k", [0, 1, 2, 3, 4])
 def test_normalization_is_rising_product(k):
-    # closed form D (D+2) ... (D+2k-2), from NOTES.md §3
+    # closed form D (D+2) ... (D+2k-2), from docs/physics.md §3
     expected = sp.Mul(*[D + 2 * j for j in range(k)])
     assert sp.simplify(sphere.normalization(k) - expected) == 0
 
