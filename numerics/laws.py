@@ -35,6 +35,7 @@ from chainsplit.theory.indices import D as D_SYM
 from . import sampling
 from .angles import Angle, parse_angle
 from .child_kernel import ChildKernel
+from .density_check import check_density
 from .integrands import PlanarIntegrands, SymmetricIntegrands, planar_integrands, symmetric_integrands
 from .validate import check_dim
 
@@ -60,12 +61,19 @@ class SplitLaw(ABC):
     description: str = ""
     min_dim: int = 2
     max_dim: int | None = None
+    #: the built-in laws are known to be probability densities; user laws are checked
+    trusted: bool = field(default=False, compare=False, kw_only=True)
     family: ClassVar[str] = ""
+    variables: ClassVar[tuple] = ()
 
     def check(self, theta_max, dim: int = 2) -> Angle:
-        """Validate (theta_max, dim) for this law; returns the parsed angle."""
+        """Validate (theta_max, dim) for this law, and (for a user law) that its density is
+        a probability density on [0, theta_max]; returns the parsed angle."""
         check_dim(dim, "dim", self.min_dim, self.max_dim)
-        return parse_angle(theta_max, "theta_max", 0, sp.pi / 2)
+        ang = parse_angle(theta_max, "theta_max", 0, sp.pi / 2)
+        if not self.trusted and float(ang) > 0:
+            check_density(self.name, self.density_at(dim), self.variables, float(ang))
+        return ang
 
     @abstractmethod
     def density_at(self, dim: int) -> sp.Expr:
@@ -135,6 +143,7 @@ class SymmetricLaw(SplitLaw):
 
     density: sp.Expr = sp.S.One
     family: ClassVar[str] = "symmetric"
+    variables: ClassVar[tuple] = (kernel.theta,)
 
     def density_at(self, dim: int) -> sp.Expr:
         return sp.sympify(self.density).subs(D_SYM, dim)
@@ -220,6 +229,7 @@ class PlanarLaw(SplitLaw):
     density: sp.Expr = sp.S.One
     sampler: object = field(default=None, compare=False)
     family: ClassVar[str] = "planar"
+    variables: ClassVar[tuple] = (kernel.theta1, kernel.theta2)
 
     def density_at(self, dim: int) -> sp.Expr:
         return sp.sympify(self.density)
@@ -273,14 +283,14 @@ def _planar_diverges(rho: sp.Expr) -> bool:
 
 
 UNIFORM_ANGLE = SymmetricLaw("symmetric-uniform-angle",
-                             "symmetric split, theta uniform in [0, theta_M]", density=sp.S.One)
+                             "symmetric split, theta uniform in [0, theta_M]", density=sp.S.One, trusted=True)
 UNIFORM_CAP = SymmetricLaw("symmetric-uniform-cap",
                            "symmetric split, n_i uniform on the cap of half-angle theta_M "
-                           "(density sin^(D-2) theta)", density=sp.sin(THETA) ** (D_SYM - 2))
+                           "(density sin^(D-2) theta)", density=sp.sin(THETA) ** (D_SYM - 2), trusted=True)
 INDEPENDENT = PlanarLaw("independent-angles",
                         "the paper's simulation rule: theta_1, theta_2 independent, uniform in "
                         "[0, theta_M], on opposite sides of n' in one plane, forces from balance",
-                        density=sp.S.One)
+                        density=sp.S.One, trusted=True)
 
 LAWS: dict[str, SplitLaw] = {law.name: law for law in (UNIFORM_ANGLE, UNIFORM_CAP, INDEPENDENT)}
 

@@ -106,3 +106,33 @@ def test_divergence_per_law():
     assert not get_law("independent-angles").diverges_at_half_pi(2)
     assert not symmetric_law("cos", "cos(theta)").diverges_at_half_pi(2)
     assert symmetric_law("slow", "1/log(1/(pi/2 - theta))").diverges_at_half_pi(2)
+
+
+@pytest.mark.parametrize("density,theta,what", [
+    ("cos(2*theta)", "80deg", "negative, .*decided numerically"),   # negative past 45 deg
+    ("1/theta", "45deg", "not integrable at theta = 0 .*decided symbolically"),
+    ("log(theta - 1)", "45deg", "complex"),
+    ("1/(theta - 1/2)", "1", "NaN or infinite"),
+    ("0", "30deg", "zero everywhere .*decided symbolically"),
+    ("theta - theta", "30deg", "zero everywhere"),
+    ("-1", "30deg", "the constant -1 <= 0"),
+    ("1/(1 - theta)", "1", "not integrable at theta = 1"),
+])
+def test_user_densities_that_are_not_probability_densities_are_refused(density, theta, what):
+    law = symmetric_law("mine", density)
+    with pytest.raises(ValueError, match=r"law 'mine': its density .* on \[0, .*\] rad: it is " + what):
+        law.check(theta, 2)
+    with pytest.raises(ValueError, match="law 'mine'"):
+        moments(law, theta, 2)
+
+
+def test_valid_user_densities_pass_the_checks():
+    # integrable endpoint singularities and densities vanishing somewhere are allowed
+    for density, theta in (("1/sqrt(theta)", "1"), ("theta**2", "1.5"), ("cos(theta)", "pi/2"),
+                           ("cos(2*theta)", "40deg"), ("1/sqrt(pi/2 - theta)", "pi/2")):
+        assert symmetric_law("ok", density).check(theta, 2)
+    from chainsplit.numerics.laws import PlanarLaw
+    from chainsplit.theory import kernel
+    with pytest.raises(ValueError, match="negative"):
+        PlanarLaw("asym", density=kernel.theta1 - 0.3).check("30deg", 2)
+    assert PlanarLaw("asym", density=kernel.theta1 + kernel.theta2).check("30deg", 2)
