@@ -77,8 +77,8 @@ def _ends_1d(rho: sp.Expr, th: sp.Symbol, thm: float) -> str | None:
     for end, expr in ((0, rho.subs(th, x)), (thm, rho.subs(th, sp.Float(thm, 30) - x))):
         try:
             k = sp.limit(x * sp.diff(sp.log(expr), x), x, 0, "+")
-        except (NotImplementedError, ValueError, TypeError):  # pragma: no cover - SymPy gave up
-            continue
+        except (RuntimeError, ValueError, TypeError):  # pragma: no cover - SymPy's limit gave up
+            continue  # the grid below still looks at the values near this end
         if k.is_real and k.is_finite and bool(k <= -1):
             return (f"it is not integrable at theta = {end:.6g} (it grows like |theta - {end:.6g}|^{k}; "
                     "decided symbolically)")

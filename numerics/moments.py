@@ -60,7 +60,8 @@ class Moments:
     diverges: bool = False
 
     def __str__(self) -> str:
-        show = (lambda x: mp.nstr(x, self.digits)) if self.digits else str
+        def show(x):
+            return mp.nstr(x, self.digits)
         return (f"{self.law}, D = {self.dim}, theta_M = {self.theta_max.text}: a0 = {show(self.a0)}, "
                 f"a2 = {show(self.a2)}, alpha = {show(self.alpha)}, beta = {show(self.beta)}")
 
