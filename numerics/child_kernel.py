@@ -65,6 +65,14 @@ def _planar_k(rho: sp.Expr):
             sp.lambdify((th1, th2), rho, "mpmath"), sp.lambdify((th1, th2), rho, "numpy"))
 
 
+@lru_cache(maxsize=None)
+def _norm_mp(rho: sp.Expr, planar: bool, theta_max: Angle, dps: int):
+    thm = theta_max.mpf(dps)
+    if planar:
+        return mp.quad(_planar_k(rho)[2], [0, thm], [0, thm])
+    return mp.quad(_symmetric_k(rho)[2], [0, thm])
+
+
 @dataclass(frozen=True)
 class ChildKernel:
     """K(gamma) of ``law`` at ``theta_max`` in dimension ``dim`` (see the module docstring).
@@ -88,21 +96,9 @@ class ChildKernel:
     def _rho(self) -> sp.Expr:
         return self.law.density_at(self.dim)
 
-    @cached_property
-    def _norm_mp(self):
-        """The law's normalization at the current mpmath precision (recomputed if raised)."""
-        return {}
-
     def _z_mp(self):
-        key = mp.mp.prec
-        if key not in self._norm_mp:
-            thm = self.theta_max.mpf(mp.mp.dps)
-            if self.planar:
-                rho = _planar_k(self._rho)[2]
-                self._norm_mp[key] = mp.quad(lambda a, b: rho(a, b), [0, thm], [0, thm])
-            else:
-                self._norm_mp[key] = mp.quad(_symmetric_k(self._rho)[2], [0, thm])
-        return self._norm_mp[key]
+        """The law's normalization at the current mpmath precision."""
+        return _norm_mp(self._rho, self.planar, self.theta_max, mp.mp.dps)
 
     @cached_property
     def _z_np(self) -> float:

@@ -127,7 +127,7 @@ def _planar(law, dim, th, delta, plans, n):
         z = np.sum(z * W, axis=(1, 2))
         return np.sum(a * W, axis=(1, 2)) / z, np.sum(b * W, axis=(1, 2)) / z
     d = delta[:, None, None]
-    sym = law.is_symmetric()
+    sym = law.exchangeable
     s = x[None, :, None]
     tot = [0.0, 0.0, 0.0]
     for k, panel in enumerate(plans[0]):

@@ -246,13 +246,10 @@ class PlanarLaw(SplitLaw):
     def _split(self):
         return kernel.independent_split()
 
-    def is_symmetric(self) -> bool:
-        """Is the joint density symmetric under theta_1 <-> theta_2?  (The integrands
-        of alpha and beta always are: they sum over both children.)"""
-        return self.exchangeable
-
     @cached_property
     def exchangeable(self) -> bool:
+        """Is the joint density symmetric under theta_1 <-> theta_2?  (The integrands of
+        alpha and beta always are: they sum over both children.)"""
         rho = sp.sympify(self.density)
         swapped = rho.subs({kernel.theta1: kernel.theta2, kernel.theta2: kernel.theta1}, simultaneous=True)
         return sp.simplify(rho - swapped) == 0

@@ -158,7 +158,7 @@ def _planar(law: PlanarLaw, ang: Angle, wp: int) -> dict:
         (z, a, b), (ez, ea, eb) = mp_tensor_quad(lambda x, y: f(x, y, thm), [(0, 1)], [(0, 1)], 3, tol)
         return _result(a / z, b / z, thm ** 2, _ratio_err(a, ea, z, ez), _ratio_err(b, eb, z, ez))
     g = I.all_u.mp
-    symmetric = law.is_symmetric()
+    symmetric = law.exchangeable
 
     def both(s, x):  # the two triangles of the u-square, mapped onto the corner
         uf, un = delta + x, delta + x * s
