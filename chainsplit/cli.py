@@ -165,6 +165,57 @@ def cmd_check(args) -> int:
     return 0
 
 
+# transport ------------------------------------------------------------------
+def _transport_scene(args):
+    from chainsplit.numerics.mc.scene import SceneError, load
+
+    try:
+        return load(args.scene, args.set)
+    except SceneError as e:
+        raise UsageError(str(e)) from None
+
+
+def cmd_transport(args) -> int:
+    from chainsplit.numerics.mc.scene import SceneError
+    from chainsplit.numerics.transport.slab import SupercriticalError
+    from chainsplit.numerics.transport.solve import transport
+
+    scene = _transport_scene(args)
+    try:
+        res = transport(scene, angles=args.angles, cells=args.cells)
+    except (SceneError, SupercriticalError) as e:
+        raise UsageError(str(e)) from None
+    rec = res.summary()
+    if args.json:
+        print(json.dumps(rec, indent=2))
+        return 0
+    print(f"scene {scene.name}: deterministic solution ({res.angles} angles, {res.cells} depth cells) in "
+          f"{res.wall_seconds:.2f} s")
+    print(f"  bottom integral = {rec['bottom_integral']:.8g}; sigma_xx/sigma_zz in the middle fifth = "
+          f"{rec['stress_ratio_mid']:.8g}")
+    ledger = "n/a (the kernel does not balance forces)" if res.ledger_residual is None else \
+        f"{res.ledger_residual:.1e}"
+    print(f"  multiplication eigenvalue k = {res.k:.8g}; ledger mismatch {ledger}")
+    return 0
+
+
+def cmd_critical(args) -> int:
+    from chainsplit.numerics.mc.scene import SceneError
+    from chainsplit.numerics.transport.solve import critical
+
+    scene = _transport_scene(args)
+    try:
+        rec = critical(scene, args.vary, angles=args.angles, cells=args.cells)
+    except (SceneError, ValueError) as e:
+        raise UsageError(str(e)) from None
+    if args.json:
+        print(json.dumps(rec, indent=2))
+    else:
+        print(f"scene {scene.name}: k = 1 at {args.vary} = {rec['critical_value']:.8g} "
+              f"(|k - 1| = {rec['k_tolerance']:.1e}; {rec['wall_seconds']:.2f} s)")
+    return 0
+
+
 # bench ----------------------------------------------------------------------
 def cmd_bench(args) -> int:
     out = _out_dir(args.out)
@@ -280,6 +331,21 @@ def build_parser() -> argparse.ArgumentParser:
                     help="override a scene value (repeatable)")
     sm.add_argument("--json", action="store_true", help="print the run's JSON record")
     sm.set_defaults(func=cmd_simulate)
+
+    for name, helptext, func in (("transport", "solve a scene's annealed medium deterministically (exact transport)",
+                                   cmd_transport),
+                                  ("critical", "the value of a scene key at which the geometry becomes critical (k = 1)",
+                                   cmd_critical)):
+        t = sub.add_parser(name, help=helptext)
+        t.add_argument("scene", help="path to a scene .toml, or a shipped name (confined, confined3d, ...)")
+        if name == "critical":
+            t.add_argument("--vary", required=True, metavar="SECTION.KEY", help="the key to vary, e.g. geometry.height")
+        t.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                       help="override a scene value (repeatable)")
+        t.add_argument("--angles", type=int, default=None, help="directions (2-D) or Gauss points in mu (3-D)")
+        t.add_argument("--cells", type=int, default=None, help="depth cells per mean free path (default 40)")
+        t.add_argument("--json", action="store_true", help="print one JSON object")
+        t.set_defaults(func=func)
 
     ck = sub.add_parser("check", help="every figure and claim of the paper, and theory vs simulation")
     g = ck.add_mutually_exclusive_group()

@@ -145,6 +145,9 @@ def run(scene: Scene, samples: int, seed: int | None = None, workers: int = 1,
         seed = int(np.random.SeedSequence().entropy % (2 ** 63))
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    if scene.kernel.kind != "law":
+        raise ValueError(f"kernel.kind = {scene.kernel.kind!r} is for the transport solver only: the Monte Carlo "
+                         "engines split chains with the law of [splitting]")
     chunk = chunk or DEFAULT_CHUNK[scene.medium.kind]
     unit = engine(scene).UNIT
     if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1 or chunk % unit:

@@ -21,7 +21,7 @@ from ..laws import get_law
 #: Random sequential addition of discs saturates at coverage 0.547 (2-D); a denser
 #: frozen medium cannot be placed that way.
 RSA_COVERAGE_2D = 0.547
-SHIPPED = ("fig3", "fig4", "fig5", "annealed", "annealed3d")
+SHIPPED = ("fig3", "fig4", "fig5", "annealed", "annealed3d", "confined", "confined3d")
 
 
 class SceneError(ValueError):
@@ -82,7 +82,18 @@ class Tallies:
     order_check: bool = False     # frozen: rerun each sample in another order and compare
 
 
-SECTIONS = {"geometry": Geometry, "source": Source, "medium": Medium, "splitting": Splitting,
+@dataclass
+class Kernel:
+    """What scatters the force flux.  ``law`` (default): the split law of [splitting].
+    ``isotropic``: a generic kernel K = c / |S^(D-1)| with multiplication ``c``, for the
+    deterministic solver's textbook benchmarks (it does not balance forces, so no Monte
+    Carlo engine simulates it)."""
+
+    kind: str = "law"
+    c: float = 1.0
+
+
+SECTIONS = {"geometry": Geometry, "source": Source, "medium": Medium, "splitting": Splitting, "kernel": Kernel,
             "effects": Effects, "tallies": Tallies}
 
 
@@ -93,6 +104,7 @@ class Scene:
     source: Source = field(default_factory=Source)
     medium: Medium = field(default_factory=Medium)
     splitting: Splitting = field(default_factory=Splitting)
+    kernel: Kernel = field(default_factory=Kernel)
     effects: Effects = field(default_factory=Effects)
     tallies: Tallies = field(default_factory=Tallies)
 
@@ -178,6 +190,11 @@ def validate(s: Scene) -> None:
         law.check(sp_.theta_max, g.dim)
     except ValueError as err:
         raise SceneError(f"splitting: {err}") from None
+    if s.kernel.kind not in ("law", "isotropic"):
+        _fail("kernel.kind", s.kernel.kind, "'law' or 'isotropic'")
+    _positive("kernel.c", s.kernel.c)
+    if s.kernel.kind == "isotropic" and m.kind != "annealed":
+        _fail("kernel.kind", "isotropic", "'law' for a frozen medium (its defects split with the law)")
     if e.merging and m.kind == "annealed":
         _fail("effects.merging", True, "false for an annealed medium (merging needs frozen defect positions)")
     if e.small_forces not in ("cutoff", "roulette", "none"):

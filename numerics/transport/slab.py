@@ -1,0 +1,270 @@
+"""The linear transport equation in a laterally uniform slab, solved deterministically.
+
+    lambda mu dpsi/dz = -psi + int K(n.n') psi(n') dn',   0 <= z <= H,
+
+with nothing entering through either face (vacuum) except the load: a uniform vertical
+force F per unit width (2-D) or area (3-D) at the top.  The load's uncollided part
+F delta(n - e_z) e^(-z/lambda) is handled exactly; its first collisions are the source
+of the discrete problem.  Angles: ``angular.py`` (discrete ordinates with the kernel's
+exact angular moments).  Depth: linear discontinuous finite elements (two moments per
+cell and direction; third-order accurate, exact cell balance, so the force ledger closes
+to the solver's tolerance).  The fixed-source problem is solved by GMRES on the
+scattering source, each application one compiled transport sweep; the multiplication
+eigenvalue k (the generation eigenvalue: the source of the next generation of collisions
+is k times this one's) by Arnoldi iteration on the same sweep; the critical thickness by
+root finding on k(H) = 1.
+
+Units: depths in units of lambda unless ``mean_free_path`` is given.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq
+from scipy.sparse.linalg import LinearOperator, eigs, gmres
+
+from ..jit import kernel
+from .angular import AngularGrid
+
+__all__ = ["SlabSolution", "SupercriticalError", "critical_thickness", "extrapolation_length", "multiplication",
+           "solve_slab"]
+
+
+class SupercriticalError(ValueError):
+    """A fixed-source problem in a multiplying geometry with k >= 1 has no steady state."""
+
+
+@kernel
+def _sweep(mu, sig, h, qa, qx, top_in, bottom_in, pa, px, out_top, out_bottom):  # pragma: no cover
+    """Linear discontinuous sweep of every direction through the cells of widths ``h``.
+
+    qa, qx: source moments per cell and direction (mean and (3/2) int xi q over the cell,
+    xi in [-1, 1] from top to bottom); pa, px: the flux's moments (written); out_top,
+    out_bottom: the outgoing face fluxes (directions going up, going down)."""
+    nz, n = qa.shape
+    for i in range(n):
+        m = mu[i]
+        am = abs(m)
+        if m > 0:
+            psi = top_in[i]
+            for c in range(nz):
+                t = sig * h[c] / am
+                a = h[c] / am * qa[c, i]
+                b = h[c] / am * qx[c, i]
+                det = t * t + 4 * t + 6
+                A = ((a + psi) * (3 + t) - (b - 3 * psi)) / det
+                X = ((1 + t) * (b - 3 * psi) + 3 * (a + psi)) / det
+                pa[c, i], px[c, i] = A, X
+                psi = A + X
+            out_bottom[i] = psi
+        else:
+            psi = bottom_in[i]
+            for c in range(nz - 1, -1, -1):
+                # the mirror image: xi runs from bottom to top, so the slope changes sign
+                t = sig * h[c] / am
+                a = h[c] / am * qa[c, i]
+                b = -h[c] / am * qx[c, i]
+                det = t * t + 4 * t + 6
+                A = ((a + psi) * (3 + t) - (b - 3 * psi)) / det
+                X = ((1 + t) * (b - 3 * psi) + 3 * (a + psi)) / det
+                pa[c, i], px[c, i] = A, -X
+                psi = A + X
+            out_top[i] = psi
+
+
+@dataclass
+class SlabSolution:
+    """A solved slab: fields against depth (per unit width in 2-D, area in 3-D).
+
+    Attributes
+    ----------
+    z : array (nz,)
+        Cell centres.
+    sigma_zz, sigma_xx : arrays (nz,)
+        Cell-averaged stresses, uncollided load included.
+    walls : dict
+        Force vector (x, z) absorbed at the top and at the bottom.
+    applied : float
+        The load F.
+    ledger_residual : float
+        |applied - sum over walls| / F (z components; x vanishes by symmetry).
+    k : float
+        Multiplication eigenvalue of the slab.
+    iterations : int
+    wall_seconds : float
+    """
+
+    z: np.ndarray
+    sigma_zz: np.ndarray
+    sigma_xx: np.ndarray
+    walls: dict
+    applied: float
+    ledger_residual: float
+    k: float
+    iterations: int
+    wall_seconds: float
+    psi: np.ndarray = field(repr=False, default=None)
+
+    def stress_ratio_mid(self) -> float:
+        """sigma_xx / sigma_zz averaged over the middle fifth of the depth."""
+        H = self.z[-1] + (self.z[-1] - self.z[-2]) / 2
+        mid = np.abs(self.z - H / 2) <= H / 10
+        return float(np.mean(self.sigma_xx[mid]) / np.mean(self.sigma_zz[mid]))
+
+
+class _Slab:
+    """The discretized operator of one slab: sweeps, scattering, sources."""
+
+    def __init__(self, ang: AngularGrid, height: float, cells: int, lam: float):
+        self.ang, self.H, self.lam = ang, float(height), float(lam)
+        self.sig = 1.0 / self.lam
+        self.edges = np.linspace(0.0, self.H, cells + 1)
+        self.h = np.diff(self.edges)
+        self.n, self.nz = ang.mu.size, cells
+        self.ST = np.ascontiguousarray((ang.scatter * ang.weight[None, :]).T)   # (j, i): psi @ ST
+        self.applications = 0
+
+    def sweep(self, qa, qx, top_in=None, bottom_in=None):
+        n, nz = self.n, self.nz
+        pa, px = np.empty((nz, n)), np.empty((nz, n))
+        ot, ob = np.zeros(n), np.zeros(n)
+        zero = np.zeros(n)
+        _sweep(self.ang.mu, self.sig, self.h, np.ascontiguousarray(qa), np.ascontiguousarray(qx),
+               zero if top_in is None else top_in, zero if bottom_in is None else bottom_in, pa, px, ot, ob)
+        self.applications += 1
+        return pa, px, ot, ob
+
+    def scatter(self, pa, px):
+        """sigma * (S psi), moment by moment (scattering is local in depth)."""
+        return self.sig * (pa @ self.ST), self.sig * (px @ self.ST)
+
+    def split(self, x):
+        half = self.nz * self.n
+        return x[:half].reshape(self.nz, self.n), x[half:].reshape(self.nz, self.n)
+
+    def first_collision(self, F: float):
+        """Source moments of the first collisions of a vertical load F: sigma F
+        e^(-sigma z) S(n, e_z), its mean and slope moment over each cell exactly."""
+        u = self.sig * self.h / 2
+        zc = (self.edges[1:] + self.edges[:-1]) / 2
+        e = np.exp(-self.sig * zc)
+        small = u < 1e-3
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = np.where(small, 1 + u * u / 6, np.sinh(u) / u)
+            slope = np.where(small, -u / 3 - u ** 3 / 30, (np.sinh(u) - u * np.cosh(u)) / u ** 2)
+        qa = (self.sig * F * e * mean)[:, None] * self.ang.first[None, :]
+        qx = (3 * self.sig * F * e * slope)[:, None] * self.ang.first[None, :]
+        return qa, qx
+
+    def operator(self):
+        """x -> x - T sigma S x (x: the flux moments stacked), T the sweep."""
+        size = 2 * self.nz * self.n
+
+        def apply(x):
+            pa, px = self.split(np.asarray(x).ravel())
+            qa, qx = self.scatter(pa, px)
+            ta, tx, _, _ = self.sweep(qa, qx)
+            return np.concatenate([(pa - ta).ravel(), (px - tx).ravel()])
+        return LinearOperator((size, size), matvec=apply, dtype=float)
+
+    def generation(self):
+        """x -> T sigma S x: one generation of collisions."""
+        size = 2 * self.nz * self.n
+
+        def apply(x):
+            pa, px = self.split(np.asarray(x).ravel())
+            ta, tx, _, _ = self.sweep(*self.scatter(pa, px))
+            return np.concatenate([ta.ravel(), tx.ravel()])
+        return LinearOperator((size, size), matvec=apply, dtype=float)
+
+
+def multiplication(ang: AngularGrid, height: float, cells: int = 200, lam: float = 1.0,
+                   tol: float = 1e-10) -> float:
+    """The multiplication eigenvalue k of a slab of thickness ``height``."""
+    sl = _Slab(ang, height, cells, lam)
+    val = eigs(sl.generation(), k=1, which="LM", tol=tol, maxiter=2000,
+               v0=np.ones(2 * sl.nz * sl.n), return_eigenvectors=False)
+    return float(val[0].real)
+
+
+def solve_slab(ang: AngularGrid, height: float, cells: int = 200, lam: float = 1.0, force: float = 1.0,
+               tol: float = 1e-12) -> SlabSolution:
+    """The fixed-source problem of a vertical load ``force`` on a slab (see the module
+    docstring); refused with a SupercriticalError when the slab's k >= 1."""
+    t0 = time.perf_counter()
+    k = multiplication(ang, height, cells, lam)
+    if k >= 1:
+        raise SupercriticalError(f"the slab (H = {height:g}, lambda = {lam:g}) multiplies: k = {k:.6f} >= 1, "
+                                 "so a fixed source has no steady solution (make it thinner)")
+    sl = _Slab(ang, height, cells, lam)
+    qa, qx = sl.first_collision(force)
+    ba, bx, _, _ = sl.sweep(qa, qx)
+    b = np.concatenate([ba.ravel(), bx.ravel()])
+    its = [0]
+    x, info = gmres(sl.operator(), b, x0=b, rtol=tol, atol=0.0, restart=60, maxiter=200,
+                    callback=lambda r: its.__setitem__(0, its[0] + 1), callback_type="pr_norm")
+    if info:
+        raise ArithmeticError(f"GMRES did not converge to {tol} (info {info})")
+    pa, px = sl.split(x)
+    # the outgoing fluxes from one more sweep with the converged source
+    sa, sx = sl.scatter(pa, px)
+    pa, px, ot, ob = sl.sweep(sa + qa, sx + qx)
+    a = ang
+    unc = force * np.exp(-sl.sig * sl.edges)
+    unc_mean = force * np.exp(-sl.sig * (sl.edges[1:] + sl.edges[:-1]) / 2) * \
+        np.where(sl.sig * sl.h / 2 < 1e-3, 1.0, np.sinh(sl.sig * sl.h / 2) / np.maximum(sl.sig * sl.h / 2, 1e-300))
+    szz = pa @ (a.weight * a.mu ** 2) + unc_mean
+    sxx = pa @ (a.weight * a.nx2)
+    up, down = a.mu < 0, a.mu > 0
+    top = np.array([np.sum((a.weight * np.abs(a.mu) * ot * a.nx)[up]), np.sum((a.weight * np.abs(a.mu) * ot * a.mu)[up])])
+    bottom = np.array([np.sum((a.weight * a.mu * ob * a.nx)[down]),
+                       np.sum((a.weight * a.mu * ob * a.mu)[down]) + unc[-1]])
+    ledger = abs(force - top[1] - bottom[1]) / force
+    z = (sl.edges[1:] + sl.edges[:-1]) / 2
+    return SlabSolution(z, szz, sxx, {"top": top, "bottom": bottom}, force, float(ledger), k, its[0],
+                        time.perf_counter() - t0, psi=pa)
+
+
+def critical_thickness(ang: AngularGrid, lam: float = 1.0, cells_per_lambda: int = 50, rtol: float = 1e-7,
+                       bracket: tuple[float, float] | None = None) -> tuple[float, float]:
+    """The thickness H_c with k(H_c) = 1 (units of ``lam``), and the k tolerance reached.
+
+    The bracket is found by doubling from one mean free path; each k is an Arnoldi solve
+    on a grid of ``cells_per_lambda`` cells per mean free path (at least 40 cells)."""
+    if ang.moments[0] <= 1:
+        raise ValueError(f"the kernel does not multiply (c_0 = {ang.moments[0]:.6g} <= 1): no critical size")
+
+    def f(H):
+        return multiplication(ang, H, max(40, int(math.ceil(cells_per_lambda * H / lam))), lam) - 1.0
+
+    lo, hi = bracket or (0.0, lam)
+    if bracket is None:
+        while f(hi) < 0:
+            lo, hi = hi, 2 * hi
+            if hi > 1e6 * lam:
+                raise ValueError("no critical thickness below 1e6 mean free paths")
+    Hc = brentq(f, max(lo, 1e-6 * lam), hi, rtol=rtol, xtol=1e-14 * lam)
+    return Hc, abs(f(Hc))
+
+
+def extrapolation_length(ang: AngularGrid, thickness: float = 40.0, cells: int = 4000) -> float:
+    """Milne's extrapolation length of a non-multiplying kernel (c_0 = 1), in mean free paths.
+
+    A slab of ``thickness`` lit isotropically from below: away from both faces the flux is
+    exactly linear (for c_0 = 1 the only non-decaying modes are 1 and z), phi = A (z + z0),
+    and z0 is read from a fit over the middle two fifths."""
+    sl = _Slab(ang, thickness, cells, 1.0)
+    qa = np.zeros((sl.nz, sl.n))
+    ba, bx, _, _ = sl.sweep(qa, qa, bottom_in=np.where(ang.mu < 0, 1.0, 0.0))
+    b = np.concatenate([ba.ravel(), bx.ravel()])
+    x, info = gmres(sl.operator(), b, rtol=1e-13, atol=0.0, restart=80, maxiter=500)
+    if info:
+        raise ArithmeticError(f"GMRES did not converge (info {info})")
+    phi = sl.split(x)[0] @ ang.weight
+    z = (sl.edges[1:] + sl.edges[:-1]) / 2
+    mid = np.abs(z - thickness / 2) <= thickness / 5
+    A, B = np.polyfit(z[mid], phi[mid], 1)
+    return float(B / A)

@@ -1,0 +1,136 @@
+"""The deterministic transport solver: textbook benchmarks, conservation, and the annealed
+Monte Carlo of the same scenes (which is the exact stochastic process of the same equation)."""
+import math
+
+import numpy as np
+import pytest
+
+from chainsplit.numerics.mc.run import run
+from chainsplit.numerics.mc.scene import SceneError, from_dict, load
+from chainsplit.numerics.transport.angular import grid, isotropic_moments
+from chainsplit.numerics.transport.slab import SupercriticalError, critical_thickness, extrapolation_length
+from chainsplit.numerics.transport.solve import critical, transport
+
+
+def slab(dim=2, **sections):
+    base = {"geometry": {"dim": dim, "width": 100.0, "height": 40.0, "sides": "periodic"},
+            "source": {"kind": "uniform"}, "medium": {"kind": "annealed", "defect_density": 0.028},
+            "splitting": {"law": "independent-angles", "theta_max": "60deg"},
+            "effects": {"merging": False, "small_forces": "none", "cutoff": 0.0, "branching": "sample"},
+            "tallies": {"fields": dim == 2, "field_cells": [1, 10], "bottom_bins": 10}}
+    for k, v in sections.items():
+        base.setdefault(k, {}).update(v)
+    return from_dict(base, "slab")
+
+
+# textbook benchmarks ----------------------------------------------------------------
+@pytest.mark.parametrize("c,half", [(1.4, 0.73660355), (1.3, 0.93772556)])
+def test_critical_slab_isotropic_scattering(c, half):
+    # Sood, Forster, Parsons, Prog. Nucl. Energy 42, 55 (2003), problems PUb-1-0-SL and
+    # Ua-1-0-SL: one group, isotropic scattering, bare slab; critical half-thickness in
+    # mean free paths, published to 8 digits.  Measured here 1.1e-8 and 1.8e-9 off (64
+    # angles, 200 cells per mfp), so 2e-7 is the tolerance of the published digits.
+    Hc, ktol = critical_thickness(grid(3, 32, isotropic_moments(c, 4)), cells_per_lambda=100, rtol=1e-10)
+    assert abs(Hc / 2 - half) / half < 2e-7 and ktol < 1e-8
+
+
+def test_critical_slab_c_1_5_against_the_published_value():
+    # PUa-1-0-SL (c = 1.5): published 1.853722 cm = 0.605055 mfp.  This solver converges to
+    # 0.6050566 (angles 16 to 128, 25 to 400 cells per mfp agree to 1e-8), and so does an
+    # independent Peierls integral-equation solution (E1 kernel, piecewise-linear Nystrom,
+    # Richardson-extrapolated: 0.6050566).  The published value is 2.6e-6 low; c = 1.3 and
+    # 1.4 of the same table agree to 1e-8.  Tolerance: 5e-6.
+    Hc, _ = critical_thickness(grid(3, 32, isotropic_moments(1.5, 4)), cells_per_lambda=100)
+    assert abs(Hc / 2 - 0.605055) / 0.605055 < 5e-6
+    assert abs(Hc / 2 - 0.6050566) < 2e-7
+
+
+def test_milne_extrapolation_length():
+    # c = 1: z0 = 0.7104460896 mean free paths (Case & Zweifel's half-space solution)
+    z0 = extrapolation_length(grid(3, 32, isotropic_moments(1.0, 4)), thickness=30.0, cells=1500)
+    assert abs(z0 - 0.7104460896) < 1e-6
+
+
+def test_critical_of_a_scene_key():
+    s = slab(dim=3, kernel={"kind": "isotropic", "c": 1.4}, medium={"mean_free_path": 1.0})
+    rec = critical(s, "geometry.height", angles=32, cells=100)
+    assert abs(rec["critical_value"] / 2 - 0.73660355) < 2e-6 and rec["k_tolerance"] < 1e-8
+    # the same through another key: the mean free path at which H = 2 * 0.73660355 is critical
+    s = slab(dim=3, kernel={"kind": "isotropic", "c": 1.4}, medium={"mean_free_path": 1.0},
+             geometry={"height": 2 * 0.73660355})
+    rec = critical(s, "medium.mean_free_path", angles=32, cells=100)
+    assert abs(rec["critical_value"] - 1.0) < 2e-6
+
+
+# conservation -------------------------------------------------------------------------
+@pytest.mark.parametrize("dim,law", [(2, "independent-angles"), (2, "symmetric-uniform-angle"),
+                                     (3, "symmetric-uniform-angle"), (3, "independent-angles")])
+def test_force_ledger_and_equilibrium(dim, law):
+    # a1 = 1 holds exactly on the angular grid, and the depth scheme balances each cell, so
+    # the load leaves through the two faces to the solver's tolerance, and sigma_zz (the
+    # vertical force flux) is the same at every depth
+    r = transport(slab(dim, splitting={"law": law}, geometry={"height": 40.0 if dim == 2 else 20.0}),
+                  angles=64 if dim == 2 else 32)
+    assert r.ledger_residual < 1e-10
+    assert abs(r.wall_forces["top"][-1] + r.wall_forces["bottom"][-1] - 1.0) < 1e-10
+    area = 100.0 ** (dim - 1)
+    np.testing.assert_allclose(r.sigma_zz * area, r.wall_forces["bottom"][-1], rtol=2e-3)
+    assert r.k < 1
+
+
+def test_refusals():
+    with pytest.raises(SupercriticalError, match=r"k = 1\.0[0-9]+ >= 1"):
+        transport(slab(geometry={"height": 200.0}))
+    with pytest.raises(SceneError, match="laterally uniform slabs only"):
+        transport(slab(geometry={"sides": "absorbing"}))
+    with pytest.raises(SceneError, match="angles = 30"):
+        transport(slab(), angles=30)
+    with pytest.raises(ValueError, match="transport solver only"):
+        run(slab(kernel={"kind": "isotropic", "c": 0.5}), 10, seed=1)
+
+
+# against the annealed Monte Carlo of the same scenes ------------------------------------
+def test_confined_layer_against_monte_carlo_2d():
+    # sigma_xx / sigma_zz in each of 10 depth slabs, the bottom integral and the force on the
+    # top.  MC errors from 8 independent batches (ratios) or from the samples (forces);
+    # rule: every z-score below 4 (13 comparisons: a false alarm about once in 1000 runs)
+    s = slab()
+    exact = transport(s)
+    edges = np.linspace(0, 40.0, 11)
+    ex_ratio = exact.slab_average("sigma_xx", edges) / exact.slab_average("sigma_zz", edges)
+    ratios, bottoms = [], []
+    for b in range(8):
+        r = run(s, 65536, seed=500 + b)
+        ratios.append(r.field("sigma_xx").mean[:, 0] / r.field("sigma_zz").mean[:, 0])
+        bottoms.append(r.wall_force("bottom", per_sample=True)[:, -1])
+    ratios = np.array(ratios)
+    z = (ratios.mean(0) - ex_ratio) / (ratios.std(0, ddof=1) / math.sqrt(8))
+    assert np.all(np.abs(z) < 4), z
+    bot = np.concatenate(bottoms)
+    zb = (bot.mean() - exact.wall_forces["bottom"][-1]) / (bot.std(ddof=1) / math.sqrt(bot.size))
+    assert abs(zb) < 4, zb
+
+
+def test_confined_layer_against_monte_carlo_3d():
+    s = slab(dim=3, splitting={"law": "symmetric-uniform-angle", "theta_max": "45deg"}, geometry={"height": 30.0})
+    exact = transport(s, angles=32)
+    r = run(s, 65536, seed=77)
+    for wall in ("top", "bottom"):
+        f = r.wall_force(wall, per_sample=True)[:, -1]
+        zs = (f.mean() - exact.wall_forces[wall][-1]) / (f.std(ddof=1) / math.sqrt(f.size))
+        assert abs(zs) < 4, (wall, zs)
+
+
+def test_cli_transport_and_critical_json(capsys):
+    from chainsplit.cli import main
+    import json
+    assert main(["transport", "confined", "--set", "geometry.height=40", "--angles", "64", "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    for key in ("bottom_integral", "wall_forces", "ledger_residual", "stress_ratio_mid", "k", "wall_seconds"):
+        assert key in rec
+    assert set(rec["wall_forces"]) == {"top", "bottom"}
+    assert main(["critical", "confined", "--vary", "geometry.height", "--angles", "32", "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert {"critical_value", "k_tolerance", "wall_seconds"} <= set(rec)
+    assert main(["transport", "fig4"]) == 2
+    assert load("confined3d").geometry.dim == 3
