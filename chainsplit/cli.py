@@ -152,6 +152,7 @@ def cmd_simulate(args) -> int:
 
 # check ----------------------------------------------------------------------
 def cmd_check(args) -> int:
+    from chainsplit.paper_checks.common import count
     from chainsplit.paper_checks.report import run_all
 
     out = _out_dir(args.out)
@@ -160,8 +161,7 @@ def cmd_check(args) -> int:
     if args.json:
         print(json.dumps({"checks": [c.to_dict() for c in checks]}, indent=2, default=str))
     else:
-        print(f"{sum(c.status == 'PASS' for c in checks)} PASS, {sum(c.status == 'FAIL' for c in checks)} FAIL;"
-              f" report in {out / 'report.md'}")
+        print(f"{count(checks)}; report in {out / 'report.md'}")
     return 0
 
 
@@ -271,11 +271,11 @@ def _step_plot_nu(out: Path) -> str:
 
 
 def _step_check(out: Path) -> str:
+    from chainsplit.paper_checks.common import count
     from chainsplit.paper_checks.report import run_all
 
     checks = run_all(quick=True, out=out)
-    return (f"{sum(c.status == 'PASS' for c in checks)} PASS, {sum(c.status == 'FAIL' for c in checks)} FAIL "
-            "(report.md)")
+    return f"{count(checks)} (report.md)"
 
 
 REPRODUCE_STEPS.append(("derive", _step_derive))

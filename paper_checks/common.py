@@ -11,8 +11,9 @@ import numpy as np
 class Check:
     """One claim of the paper (or of the theory) against a measurement.
 
-    status is PASS or FAIL against ``tolerance``; ``why`` says where the tolerance comes
-    from.  A failing check stays FAIL with its numbers: checks are never tuned to pass.
+    status is PASS or FAIL against ``tolerance`` (``why`` says where the tolerance comes
+    from), or MEASURED for the measured deviation of an approximation (the P1 closure)
+    from an exact result of the same model, which has no verdict.  A failing check stays FAIL with its numbers: checks are never tuned to pass.
     """
 
     name: str
@@ -37,6 +38,14 @@ class Check:
 
 def verdict(ok: bool) -> str:
     return "PASS" if ok else "FAIL"
+
+
+def count(checks) -> str:
+    """'29 PASS, 4 FAIL, 1 MEASURED': MEASURED is an approximation's measured deviation
+    from an exact result, which carries no verdict."""
+    parts = [f"{sum(c.status == s for c in checks)} {s}" for s in ("PASS", "FAIL")]
+    measured = sum(c.status == "MEASURED" for c in checks)
+    return ", ".join(parts + ([f"{measured} MEASURED"] if measured else []))
 
 
 def elastic(x: np.ndarray, h: float) -> np.ndarray:

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from . import (bottom_integral, comparison_models, critical_size, fig3_network, fig4_response, fig5_width,
                limits_poisson, moments_sampling, nu_layer, response_models, theory_vs_mc)
+from .common import count
 from .simulations import Context, Runs
 
 MODULES = [limits_poisson, moments_sampling, fig3_network, fig4_response, fig5_width, comparison_models,
@@ -46,8 +47,7 @@ def write(checks, times, quick, out: Path) -> None:
              "Bouchaud, Claudin, Levine, Otto, EPJ E 4, 451 (2001): every figure and numeric claim, "
              "and the theory against simulation. Seeds are recorded in each check."
              + (" Quick mode: reduced sample counts." if quick else ""), "",
-             f"{sum(c.status == 'PASS' for c in checks)} PASS, {sum(c.status == 'FAIL' for c in checks)} FAIL; "
-             f"total {sum(times.values()):.0f} s.", "",
+             f"{count(checks)}; total {sum(times.values()):.0f} s.", "",
              "| check | claim | paper | measured | error | status | tolerance |", "|---|---|---|---|---|---|---|"]
     for c in checks:
         lines.append(f"| {c.name} | {_cell(c.claim)} | {_cell(c.paper)} | {_cell(c.measured)} | {_cell(c.error)} "
