@@ -107,13 +107,7 @@ def cell_grid(law, theta_max, n: int, nodes: int = 64) -> AngularGrid:
         u = (x + 1) / 2 * top
         return float(np.sum((r - u) * kern.polar(u) / 2 * w) * top / 2)
 
-    def C(r):   # int_0^r K(u) du, odd in r
-        top = min(abs(r), thm)
-        if top <= 0:
-            return 0.0
-        u = (x + 1) / 2 * top
-        return float(np.sign(r) * np.sum(kern.polar(u) / 2 * w) * top / 2)
-
+    C = _cumulative(kern, nodes)
     half = n // 2
     Gm = np.array([G(abs(m) * d) for m in range(-half - 1, half + 2)])
     m = np.arange(-half, half + 1)
@@ -127,6 +121,38 @@ def cell_grid(law, theta_max, n: int, nodes: int = 64) -> AngularGrid:
     first = _balance(first, np.cos(phi), d, a0)
     return AngularGrid(2, np.cos(phi), np.sin(phi) ** 2, np.sin(phi), np.full(n, d), S, first,
                        np.array([a0, 1.0]))
+
+
+def _cumulative(kern, nodes: int = 64):
+    """C(r) = int_0^r K(u) du of a 2-D kernel per unit angle (K = k/2), odd in r."""
+    thm = float(kern.theta_max)
+    x, w = np.polynomial.legendre.leggauss(nodes)
+
+    def C(r):
+        top = min(abs(r), thm)
+        if top <= 0:
+            return 0.0
+        u = (x + 1) / 2 * top
+        return float(np.sign(r) * np.sum(kern.polar(u) / 2 * w) * top / 2)
+    return C
+
+
+def beam(law, theta_max, n: int, phi0: float, nodes: int = 64) -> np.ndarray:
+    """The first-collision source, per unit angle on the 2-D grid of ``n`` cells, of a unit
+    force along the direction at angle ``phi0`` from the vertical: the kernel integrated
+    over each angular cell, corrected by A + B cos + C sin of the angle to phi0 so that its
+    moments are exactly a0, 1 (along the beam) and 0 (across it)."""
+    kern = law.kernel(theta_max, 2)
+    C = _cumulative(kern, nodes)
+    d = 2 * np.pi / n
+    phi = -np.pi + (np.arange(n) + 0.5) * d
+    rel = (phi - phi0 + np.pi) % (2 * np.pi) - np.pi
+    q = np.array([C(r + d / 2) - C(r - d / 2) for r in rel]) / d
+    a0 = 2 * C(np.pi)
+    basis = np.array([np.ones(n), np.cos(rel), np.sin(rel)])
+    M = (basis[:, None, :] * basis[None, :, :] * q * d).sum(axis=2)   # M[a, b] = sum q b_a b_b d
+    coef = np.linalg.solve(M, np.array([a0, 1.0, 0.0]))
+    return q * (coef @ basis)
 
 
 def _balance(S, cos, d, a0):

@@ -4,8 +4,8 @@ The annealed Monte Carlo is the stochastic process of the linear transport equat
 ``lambda n.grad psi = -psi + int K psi``; this module solves the same equation for the same
 scene, so the two can be compared quantity by quantity.  Geometries in this version:
 laterally uniform slabs, i.e. scenes with periodic sides and a uniform load, in 2-D and
-3-D (``slab.py``).  Boxes with absorbing side walls or point sources are refused with a
-message that says so.
+3-D (``slab.py``), and 2-D boxes with absorbing or periodic sides and the beams of the
+scene's source (``box.py``).  3-D boxes are refused with a message that says so.
 """
 from __future__ import annotations
 
@@ -18,18 +18,25 @@ from scipy.optimize import brentq
 
 from ..mc.scene import Scene, SceneError, apply_override, from_dict
 from .angular import cell_grid, grid, isotropic_moments, law_moments
+from .box import box_k, solve_box
 from .slab import critical_thickness, multiplication, solve_slab
 
 __all__ = ["TransportResult", "critical", "default_angles", "multiplication_of", "transport"]
 
 #: default angular resolution: directions in 2-D, Gauss points on [-1, 1] in 3-D
 DEFAULT_ANGLES = {2: 256, 3: 64}
-#: default depth resolution: cells per mean free path
-DEFAULT_CELLS = 40
+#: default spatial resolution, cells per mean free path: slabs (depth), boxes (both ways)
+DEFAULT_CELLS = {"slab": 40, "box": 8}
+DEFAULT_BOX_ANGLES = 128
 
 
 def default_angles(dim: int) -> int:
     return DEFAULT_ANGLES[dim]
+
+
+def is_slab(scene: Scene) -> bool:
+    """A laterally uniform problem: periodic sides and a uniform load."""
+    return scene.geometry.sides == "periodic" and scene.source.kind == "uniform"
 
 
 def _check(scene: Scene, angles: int | None, cells: int | None) -> tuple[int, int]:
@@ -37,16 +44,25 @@ def _check(scene: Scene, angles: int | None, cells: int | None) -> tuple[int, in
     if scene.medium.kind != "annealed":
         raise SceneError(f"medium.kind = {scene.medium.kind!r}: the transport solver solves the annealed medium's "
                          "(linear) equation; use 'annealed'")
-    if not (g.sides == "periodic" and scene.source.kind == "uniform"):
-        raise SceneError(f"geometry.sides = {g.sides!r} with source.kind = {scene.source.kind!r}: this version "
-                         "solves laterally uniform slabs only (geometry.sides = 'periodic', source.kind = 'uniform')")
-    n = default_angles(g.dim) if angles is None else angles
+    slab = is_slab(scene)
+    if not slab and g.dim != 2:
+        raise SceneError(f"geometry.dim = 3 with sides = {g.sides!r} and source.kind = {scene.source.kind!r}: "
+                         "in 3-D this version solves laterally uniform slabs only (sides = 'periodic', "
+                         "source.kind = 'uniform')")
+    if not slab and scene.source.kind == "uniform":
+        raise SceneError("source.kind = 'uniform' with absorbing sides: the deterministic solver takes a uniform "
+                         "load on a slab (geometry.sides = 'periodic')")
+    if not slab and scene.kernel.kind != "law":
+        raise SceneError("kernel.kind = 'isotropic': the box solver takes split laws only (slabs take both)")
+    if angles is None:
+        angles = default_angles(g.dim) if slab else DEFAULT_BOX_ANGLES
+    n = angles
     if isinstance(n, bool) or not isinstance(n, int) or n < 8 or n > 4096 or (g.dim == 2 and n % 4):
         raise SceneError(f"angles = {n!r} is not allowed: an integer in [8, 4096]"
                          + (", a multiple of 4 in 2-D" if g.dim == 2 else ""))
-    c = DEFAULT_CELLS if cells is None else cells
-    if isinstance(c, bool) or not isinstance(c, int) or not 4 <= c <= 10000:
-        raise SceneError(f"cells = {c!r} (per mean free path) is not allowed: an integer in [4, 10000]")
+    c = DEFAULT_CELLS["slab" if slab else "box"] if cells is None else cells
+    if isinstance(c, bool) or not isinstance(c, int) or not 1 <= c <= 10000:
+        raise SceneError(f"cells = {c!r} (per mean free path) is not allowed: an integer in [1, 10000]")
     return n, c
 
 
@@ -69,13 +85,13 @@ class TransportResult:
     """The deterministic solution of a scene, with the names of a Monte Carlo run.
 
     Forces are per sample as in the Monte Carlo (the load ``source.force`` spread over the
-    top); fields are per unit area (2-D) or volume (3-D).
+    top); fields are per unit area (2-D) or volume (3-D): functions of depth in a slab
+    (shape (nz,)), of depth and x in a box ((nz, nx)).
     """
 
     scene: Scene
     z: np.ndarray
-    sigma_zz: np.ndarray
-    sigma_xx: np.ndarray
+    fields: dict
     wall_forces: dict
     ledger_residual: float | None
     k: float
@@ -83,26 +99,44 @@ class TransportResult:
     cells: int
     iterations: int
     wall_seconds: float
+    x: np.ndarray | None = None           # box: cell centres across
+    bottom_profile: np.ndarray | None = None   # box: G(x), vertical stress on the bottom per length
 
-    def stress_ratio_mid(self) -> float:
+    @property
+    def sigma_zz(self) -> np.ndarray:
+        return self.fields["sigma_zz"]
+
+    @property
+    def sigma_xx(self) -> np.ndarray:
+        return self.fields["sigma_xx"]
+
+    def stress_ratio_mid(self) -> float | None:
+        """sigma_xx / sigma_zz over the middle fifth of the depth (slabs; None for a box)."""
+        if self.x is not None:
+            return None
         H = self.scene.geometry.height
         mid = np.abs(self.z - H / 2) <= H / 10
         return float(np.mean(self.sigma_xx[mid]) / np.mean(self.sigma_zz[mid]))
 
     def slab_average(self, name: str, edges: np.ndarray) -> np.ndarray:
-        """A field averaged over the depth bins [edges[i], edges[i+1]] (cells are equal)."""
-        f = {"sigma_zz": self.sigma_zz, "sigma_xx": self.sigma_xx}[name]
+        """A slab's field averaged over the depth bins [edges[i], edges[i+1]] (cells are equal)."""
+        f = self.fields[name]
         idx = np.searchsorted(edges, self.z) - 1
         return np.array([f[idx == i].mean() for i in range(edges.size - 1)])
 
     def summary(self) -> dict:
         """The JSON record (``chainsplit transport --json``)."""
-        return {"scene": self.scene.to_dict(), "bottom_integral": float(self.wall_forces["bottom"][-1]),
-                "wall_forces": {k: [float(x) for x in v] for k, v in self.wall_forces.items()},
-                "ledger_residual": self.ledger_residual, "stress_ratio_mid": self.stress_ratio_mid(),
-                "k": self.k, "angles": self.angles, "cells": self.cells, "iterations": self.iterations,
-                "wall_seconds": round(self.wall_seconds, 4),
-                "depth": self.z.tolist(), "sigma_zz": self.sigma_zz.tolist(), "sigma_xx": self.sigma_xx.tolist()}
+        out = {"scene": self.scene.to_dict(), "bottom_integral": float(self.wall_forces["bottom"][-1]),
+               "wall_forces": {k: [float(x) for x in v] for k, v in self.wall_forces.items()},
+               "ledger_residual": self.ledger_residual, "k": self.k, "angles": self.angles, "cells": self.cells,
+               "iterations": self.iterations, "wall_seconds": round(self.wall_seconds, 4), "depth": self.z.tolist()}
+        if self.x is None:
+            out["stress_ratio_mid"] = self.stress_ratio_mid()
+            out |= {k: v.tolist() for k, v in self.fields.items()}
+        else:
+            out["x"] = self.x.tolist()
+            out["bottom_profile"] = self.bottom_profile.tolist()
+        return out
 
 
 def transport(scene: Scene, angles: int | None = None, cells: int | None = None, tol: float = 1e-12) -> TransportResult:
@@ -112,6 +146,10 @@ def transport(scene: Scene, angles: int | None = None, cells: int | None = None,
     t0 = time.perf_counter()
     g = scene.geometry
     ang = _angular(scene, n)
+    if not is_slab(scene):
+        b = solve_box(scene, ang, scene.mean_free_path / c, tol=min(tol * 100, 1e-10))
+        return TransportResult(scene, b.z, b.fields, b.walls, b.ledger_residual, b.k, n, b.z.size * b.x.size,
+                               b.iterations, time.perf_counter() - t0, x=b.x, bottom_profile=b.bottom)
     area = g.width ** (g.dim - 1)   # the top's width (2-D) or area (3-D)
     F = scene.source.force
     sol = solve_slab(ang, g.height, _cells(scene, c), scene.mean_free_path, force=1.0, tol=tol)
@@ -121,14 +159,17 @@ def transport(scene: Scene, angles: int | None = None, cells: int | None = None,
         walls = {name: np.array([v[0], 0.0, v[1]]) for name, v in walls.items()}
     # a generic kernel need not balance forces (its first moment is not 1): no ledger then
     ledger = sol.ledger_residual if scene.kernel.kind == "law" else None
-    return TransportResult(scene, sol.z, scale * sol.sigma_zz, scale * sol.sigma_xx, walls, ledger,
-                           sol.k, n, sol.z.size, sol.iterations, time.perf_counter() - t0)
+    return TransportResult(scene, sol.z, {"sigma_zz": scale * sol.sigma_zz, "sigma_xx": scale * sol.sigma_xx}, walls,
+                           ledger, sol.k, n, sol.z.size, sol.iterations, time.perf_counter() - t0)
 
 
 def multiplication_of(scene: Scene, angles: int | None = None, cells: int | None = None) -> float:
     """The multiplication eigenvalue k of the scene's geometry."""
     n, c = _check(scene, angles, cells)
-    return multiplication(_angular(scene, n), scene.geometry.height, _cells(scene, c), scene.mean_free_path)
+    ang = _angular(scene, n)
+    if not is_slab(scene):
+        return box_k(scene, ang, scene.mean_free_path / c)
+    return multiplication(ang, scene.geometry.height, _cells(scene, c), scene.mean_free_path)
 
 
 def critical(scene: Scene, key: str, angles: int | None = None, cells: int | None = None,
@@ -137,7 +178,7 @@ def critical(scene: Scene, key: str, angles: int | None = None, cells: int | Non
     the scene).  The bracket is searched by factors of 2 from the scene's value."""
     t0 = time.perf_counter()
     n, c = _check(scene, angles, cells)
-    if key == "geometry.height":
+    if key == "geometry.height" and is_slab(scene):
         ang = _angular(scene, n)
         Hc, ktol = critical_thickness(ang, scene.mean_free_path, c, rtol)
         return {"key": key, "critical_value": Hc, "k_tolerance": ktol, "angles": n,

@@ -81,8 +81,10 @@ def test_force_ledger_and_equilibrium(dim, law):
 def test_refusals():
     with pytest.raises(SupercriticalError, match=r"k = 1\.0[0-9]+ >= 1"):
         transport(slab(geometry={"height": 200.0}))
-    with pytest.raises(SceneError, match="laterally uniform slabs only"):
+    with pytest.raises(SceneError, match="uniform load on a slab"):
         transport(slab(geometry={"sides": "absorbing"}))
+    with pytest.raises(SceneError, match="in 3-D this version solves laterally uniform slabs only"):
+        transport(slab(dim=3, source={"kind": "vertical"}))
     with pytest.raises(SceneError, match="angles = 30"):
         transport(slab(), angles=30)
     with pytest.raises(ValueError, match="transport solver only"):
@@ -132,5 +134,43 @@ def test_cli_transport_and_critical_json(capsys):
     assert main(["critical", "confined", "--vary", "geometry.height", "--angles", "32", "--json"]) == 0
     rec = json.loads(capsys.readouterr().out)
     assert {"critical_value", "k_tolerance", "wall_seconds"} <= set(rec)
-    assert main(["transport", "fig4"]) == 2
+    assert main(["transport", "fig4"]) == 2          # a frozen medium
     assert load("confined3d").geometry.dim == 3
+
+
+def test_box_against_monte_carlo():
+    # A 2-D box with absorbing walls and the paper's two chains at +-30deg: the bottom
+    # integral, the force on each wall and the bottom profile in 10 bins.  Rule: each
+    # |MC - exact| < 4 sqrt(se^2 + delta^2), with delta the solver's discretization error,
+    # estimated as the change from 64 to 128 angles (measured on the shipped 'annealed'
+    # scene: about 1e-4 on the bottom integral).
+    s = from_dict({"geometry": {"width": 100.0, "height": 60.0},
+                   "medium": {"kind": "annealed", "defect_density": 0.028},
+                   "splitting": {"law": "independent-angles", "theta_max": "30deg"},
+                   "effects": {"merging": False, "small_forces": "none", "cutoff": 0.0, "branching": "sample"},
+                   "tallies": {"bottom_bins": 10}}, "box")
+    fine, coarse = transport(s, angles=128, cells=8), transport(s, angles=64, cells=8)
+    assert fine.ledger_residual < 1e-9 and fine.k < 1
+    r = run(s, 65536, seed=41)
+
+    def close(mc, se, a, b):
+        return abs(mc - a) < 4 * math.hypot(se, abs(a - b))
+
+    bi = r.bottom_integral()
+    assert close(bi.mean, bi.error, fine.wall_forces["bottom"][-1], coarse.wall_forces["bottom"][-1])
+    for wall in ("top", "left", "right"):
+        f = r.wall_force(wall)
+        for c in (0, 1):
+            assert close(f.mean[c], f.error[c], fine.wall_forces[wall][c], coarse.wall_forces[wall][c]), (wall, c)
+    prof = r.profile()
+    width = prof["edges"][1] - prof["edges"][0]
+
+    def binned(t):   # the solver's G(x) integrated over the Monte Carlo's bins (by overlap)
+        dx = t.x[1] - t.x[0]
+        lo, hi = t.x - dx / 2, t.x + dx / 2
+        e = prof["edges"]
+        over = np.clip(np.minimum(hi[None, :], e[1:, None]) - np.maximum(lo[None, :], e[:-1, None]), 0, None)
+        return over @ t.bottom_profile / width
+    bf, bc = binned(fine), binned(coarse)
+    for m, e, a, b in zip(prof["G"], prof["G_error"], bf, bc):
+        assert close(m, e, a, b), (m, e, a, b)

@@ -1,0 +1,245 @@
+"""The linear transport equation in a 2-D box, solved deterministically.
+
+    lambda n.grad psi = -psi + int K(n.n') psi(n') dn'   on [-w, w] x [0, h],
+
+nothing entering through absorbing walls, and the sides either absorbing or periodic.
+The sources are beams from the top (the scene's chains: two at +-theta0, one vertical, or a
+uniform load as a vertical beam through every column): their uncollided part is traced
+exactly cell by cell (so no ray effects), and its collisions in each cell are the
+first-collision source of the discrete problem (``angular.beam``).  Angles: the 2-D cell
+grid of ``angular.cell_grid`` (a1 = 1 exact); space: diamond differences on a uniform
+grid (second order, exact cell balance, so the force ledger closes to the solver's
+tolerance); GMRES on the scattering source, each application one compiled sweep; the
+multiplication eigenvalue by Arnoldi iteration on the same sweep.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse.linalg import LinearOperator, eigs, gmres
+
+from ..jit import kernel
+from .angular import AngularGrid, beam
+from .slab import SupercriticalError
+
+__all__ = ["BoxSolution", "box_k", "box_multiplication", "solve_box"]
+
+
+@kernel
+def _sweep_box(mx, mz, sig, dx, dz, q, periodic, psi, out_top, out_bottom, out_left, out_right):  # pragma: no cover
+    """Diamond-difference sweep of every direction through the box.  q, psi: (nz, nx, n)
+    cell averages; out_*: outgoing face fluxes (top/bottom (nx, n), left/right (nz, n))."""
+    nz, nx, n = q.shape
+    zin = np.empty(nx)
+    for i in range(n):
+        ax, az = 2 * abs(mx[i]) / dx, 2 * abs(mz[i]) / dz
+        den = sig + ax + az
+        down, right = mz[i] > 0, mx[i] > 0
+        zin[:] = 0.0
+        for r in range(nz):
+            row = r if down else nz - 1 - r
+            xin = 0.0
+            if periodic:
+                # the row's outgoing x-flux is affine in its incoming one: solve for the
+                # incoming flux that comes back round
+                alpha, beta = 1.0, 0.0
+                for c in range(nx):
+                    col = c if right else nx - 1 - c
+                    pc = (q[row, col, i] + az * zin[col]) / den
+                    beta = 2 * pc + (2 * ax / den - 1) * beta
+                    alpha *= 2 * ax / den - 1
+                xin = beta / (1 - alpha)
+            for c in range(nx):
+                col = c if right else nx - 1 - c
+                pc = (q[row, col, i] + ax * xin + az * zin[col]) / den
+                psi[row, col, i] = pc
+                xin = 2 * pc - xin
+                zin[col] = 2 * pc - zin[col]
+            if right:
+                out_right[row, i] = xin
+            else:
+                out_left[row, i] = xin
+        for col in range(nx):
+            if down:
+                out_bottom[col, i] = zin[col]
+            else:
+                out_top[col, i] = zin[col]
+
+
+@dataclass
+class BoxSolution:
+    """A solved box (forces per sample, fields per unit area).
+
+    Attributes
+    ----------
+    x, z : arrays
+        Cell centres across and down.
+    fields : dict
+        sigma_xx, sigma_xz, sigma_zz per cell (nz, nx), uncollided beams included.
+    bottom : array (nx,)
+        Vertical stress on the bottom per unit length (the profile G(x)).
+    walls : dict
+        Force vector (x, z) absorbed at each wall ('top', 'bottom', 'left', 'right').
+    ledger_residual, k, iterations, wall_seconds, min_flux
+    """
+
+    x: np.ndarray
+    z: np.ndarray
+    fields: dict
+    bottom: np.ndarray
+    walls: dict
+    ledger_residual: float
+    k: float
+    iterations: int
+    wall_seconds: float
+    min_flux: float
+
+
+class _Box:
+    def __init__(self, ang: AngularGrid, half_width: float, height: float, nx: int, nz: int, lam: float,
+                 periodic: bool):
+        self.ang, self.w, self.h, self.nx, self.nz = ang, half_width, height, nx, nz
+        self.dx, self.dz = 2 * half_width / nx, height / nz
+        self.sig, self.periodic = 1.0 / lam, periodic
+        self.mx, self.mz = ang.nx, ang.mu
+        self.n = ang.mu.size
+        self.ST = np.ascontiguousarray((ang.scatter * ang.weight[None, :]).T)
+        self.shape = (nz, nx, self.n)
+
+    def sweep(self, q):
+        psi = np.empty(self.shape)
+        ot, ob = np.zeros((self.nx, self.n)), np.zeros((self.nx, self.n))
+        ol, orr = np.zeros((self.nz, self.n)), np.zeros((self.nz, self.n))
+        _sweep_box(self.mx, self.mz, self.sig, self.dx, self.dz, np.ascontiguousarray(q), self.periodic, psi,
+                   ot, ob, ol, orr)
+        return psi, ot, ob, ol, orr
+
+    def scatter(self, psi):
+        return self.sig * (psi.reshape(-1, self.n) @ self.ST).reshape(self.shape)
+
+    def operator(self, generation=False):
+        size = int(np.prod(self.shape))
+
+        def apply(x):
+            psi = np.asarray(x).reshape(self.shape)
+            t = self.sweep(self.scatter(psi))[0].ravel()
+            return t if generation else psi.ravel() - t
+        return LinearOperator((size, size), matvec=apply, dtype=float)
+
+    def trace(self, x0: float, phi0: float, f: float):
+        """Deposit the collisions of an uncollided beam from (x0, 0) along phi0 in the
+        cells it crosses.  Returns (collided mass per cell (nz, nx), the path-integrated
+        uncollided force per cell / sigma (for the stress), the wall hit, the exit x, the
+        force left at the exit)."""
+        sx, sz = math.sin(phi0), math.cos(phi0)
+        mass = np.zeros((self.nz, self.nx))
+        x, z, s = x0, 0.0, 0.0
+        col = min(max(int((x + self.w) / self.dx), 0), self.nx - 1)
+        row = 0
+        while True:
+            # distances to the next x and z cell faces
+            tx = ((-self.w + (col + (1 if sx > 0 else 0)) * self.dx - x) / sx) if sx != 0 else math.inf
+            tz = ((row + 1) * self.dz - z) / sz
+            t = max(min(tx, tz), 0.0)
+            mass[row, col] += f * (math.exp(-self.sig * s) - math.exp(-self.sig * (s + t)))
+            s += t
+            x, z = x + t * sx, z + t * sz
+            if tz <= tx:
+                row += 1
+                if row >= self.nz:
+                    return mass, "bottom", x, f * math.exp(-self.sig * s)
+            else:
+                col += 1 if sx > 0 else -1
+                if col < 0 or col >= self.nx:
+                    if not self.periodic:
+                        return mass, ("right" if sx > 0 else "left"), x, f * math.exp(-self.sig * s)
+                    col %= self.nx
+                    x -= 2 * self.w if sx > 0 else -2 * self.w
+
+
+def _grid(scene, ang: AngularGrid, cell: float) -> _Box:
+    g = scene.geometry
+    nx, nz = max(2, int(round(g.width / cell))), max(2, int(round(g.height / cell)))
+    return _Box(ang, g.width / 2, g.height, nx, nz, scene.mean_free_path, g.sides == "periodic")
+
+
+def box_k(scene, ang: AngularGrid, cell: float) -> float:
+    """The multiplication eigenvalue of the scene's box on cells of side about ``cell``."""
+    return box_multiplication(_grid(scene, ang, cell))
+
+
+def _beams(scene):
+    """(x0, phi0, f) of the scene's source (phi from the vertical, towards +x)."""
+    F, kind = scene.source.force, scene.source.kind
+    if kind == "two-chains":
+        th = scene.theta0
+        return [(0.0, th, F / (2 * math.cos(th))), (0.0, -th, F / (2 * math.cos(th)))]
+    if kind == "vertical":
+        return [(0.0, 0.0, F)]
+    raise ValueError("a uniform load is a slab problem (transport solves it laterally uniform)")
+
+
+def solve_box(scene, ang: AngularGrid, cell: float, tol: float = 1e-10) -> BoxSolution:
+    """The scene's box with its beams, on square cells of side about ``cell``."""
+    t0 = time.perf_counter()
+    g = scene.geometry
+    w, h = g.width / 2, g.height
+    bx = _grid(scene, ang, cell)
+    nx, nz = bx.nx, bx.nz
+    k = box_multiplication(bx)
+    if k >= 1:
+        raise SupercriticalError(f"the box ({g.width:g} x {h:g}, lambda = {scene.mean_free_path:.4g}) multiplies: "
+                                 f"k = {k:.6f} >= 1, so a fixed source has no steady solution")
+    q = np.zeros(bx.shape)
+    walls = {name: np.zeros(2) for name in ("top", "bottom", "left", "right")}
+    bottom = np.zeros(nx)
+    unc = {name: np.zeros((nz, nx)) for name in ("sigma_xx", "sigma_xz", "sigma_zz")}
+    applied = np.zeros(2)
+    n = ang.mu.size
+    for x0, phi0, f in _beams(scene):
+        sx, sz = math.sin(phi0), math.cos(phi0)
+        applied += f * np.array([sx, sz])
+        mass, wall, xe, fe = bx.trace(x0, phi0, f)
+        q += (mass / (bx.dx * bx.dz))[:, :, None] * beam(scene.law, scene.splitting.theta_max, n, phi0)[None, None, :]
+        line = mass / bx.sig / (bx.dx * bx.dz)   # int f e^(-sigma s) ds over each cell, per area
+        for name, nn in (("sigma_xx", sx * sx), ("sigma_xz", sx * sz), ("sigma_zz", sz * sz)):
+            unc[name] += line * nn
+        walls[wall] += fe * np.array([sx, sz])
+        if wall == "bottom":
+            bottom[min(max(int((xe + w) / bx.dx), 0), nx - 1)] += fe * abs(sz) / bx.dx
+    b = bx.sweep(q)[0].ravel()
+    its = [0]
+    x, info = gmres(bx.operator(), b, x0=b, rtol=tol, atol=0.0, restart=30, maxiter=100,
+                    callback=lambda r: its.__setitem__(0, its[0] + 1), callback_type="pr_norm")
+    if info:
+        raise ArithmeticError(f"GMRES did not converge to {tol} (info {info})")
+    psi, ot, ob, ol, orr = bx.sweep(bx.scatter(x.reshape(bx.shape)) + q)
+    a = ang
+    wt = a.weight
+    up, down = a.mu < 0, a.mu > 0
+    left, right = a.nx < 0, a.nx > 0
+    dirs = np.stack([a.nx, a.mu])
+    walls["bottom"] += bx.dx * (ob[:, down] @ (wt * a.mu * dirs)[:, down].T).sum(axis=0)
+    walls["top"] += bx.dx * (ot[:, up] @ (wt * np.abs(a.mu) * dirs)[:, up].T).sum(axis=0)
+    if not bx.periodic:
+        walls["left"] += bx.dz * (ol[:, left] @ (wt * np.abs(a.nx) * dirs)[:, left].T).sum(axis=0)
+        walls["right"] += bx.dz * (orr[:, right] @ (wt * a.nx * dirs)[:, right].T).sum(axis=0)
+    bottom += ob[:, down] @ (wt * a.mu * a.mu)[down]
+    fields = {"sigma_xx": psi @ (wt * a.nx ** 2) + unc["sigma_xx"],
+              "sigma_xz": psi @ (wt * a.nx * a.mu) + unc["sigma_xz"],
+              "sigma_zz": psi @ (wt * a.mu ** 2) + unc["sigma_zz"]}
+    total = sum(walls.values())
+    ledger = float(np.linalg.norm(applied - total) / np.linalg.norm(applied))
+    xs = -w + (np.arange(nx) + 0.5) * bx.dx
+    zs = (np.arange(nz) + 0.5) * bx.dz
+    return BoxSolution(xs, zs, fields, bottom, walls, ledger, k, its[0], time.perf_counter() - t0, float(psi.min()))
+
+
+def box_multiplication(bx: _Box, tol: float = 1e-7) -> float:
+    """The generation eigenvalue k (Arnoldi; about 60-90 sweeps for 1e-7)."""
+    val = eigs(bx.operator(generation=True), k=1, which="LM", ncv=30, tol=tol, maxiter=3000,
+               v0=np.ones(int(np.prod(bx.shape))), return_eigenvectors=False)
+    return float(val[0].real)
