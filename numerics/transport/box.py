@@ -25,7 +25,10 @@ from ..jit import kernel
 from .angular import AngularGrid, beam
 from .slab import SupercriticalError
 
-__all__ = ["BoxSolution", "box_k", "box_multiplication", "solve_box"]
+__all__ = ["BoxSolution", "FIELDS", "box_k", "box_multiplication", "solve_box"]
+
+#: the fields of a box solution (the same names as the Monte Carlo's field tallies)
+FIELDS = ("p", "J_x", "J_z", "sigma_xx", "sigma_xz", "sigma_zz")
 
 
 @kernel
@@ -78,7 +81,7 @@ class BoxSolution:
     x, z : arrays
         Cell centres across and down.
     fields : dict
-        sigma_xx, sigma_xz, sigma_zz per cell (nz, nx), uncollided beams included.
+        :data:`FIELDS` per cell (nz, nx), uncollided beams included.
     bottom : array (nx,)
         Vertical stress on the bottom per unit length (the profile G(x)).
     walls : dict
@@ -162,7 +165,8 @@ class _Box:
 
 def _grid(scene, ang: AngularGrid, cell: float) -> _Box:
     g = scene.geometry
-    nx, nz = max(2, int(round(g.width / cell))), max(2, int(round(g.height / cell)))
+    # an even number of columns: the sources sit at x = 0, which is then a cell face
+    nx, nz = 2 * max(1, int(round(g.width / (2 * cell)))), max(2, int(round(g.height / cell)))
     return _Box(ang, g.width / 2, g.height, nx, nz, scene.mean_free_path, g.sides == "periodic")
 
 
@@ -196,7 +200,7 @@ def solve_box(scene, ang: AngularGrid, cell: float, tol: float = 1e-10) -> BoxSo
     q = np.zeros(bx.shape)
     walls = {name: np.zeros(2) for name in ("top", "bottom", "left", "right")}
     bottom = np.zeros(nx)
-    unc = {name: np.zeros((nz, nx)) for name in ("sigma_xx", "sigma_xz", "sigma_zz")}
+    unc = {name: np.zeros((nz, nx)) for name in FIELDS}
     applied = np.zeros(2)
     n = ang.mu.size
     for x0, phi0, f in _beams(scene):
@@ -205,8 +209,8 @@ def solve_box(scene, ang: AngularGrid, cell: float, tol: float = 1e-10) -> BoxSo
         mass, wall, xe, fe = bx.trace(x0, phi0, f)
         q += (mass / (bx.dx * bx.dz))[:, :, None] * beam(scene.law, scene.splitting.theta_max, n, phi0)[None, None, :]
         line = mass / bx.sig / (bx.dx * bx.dz)   # int f e^(-sigma s) ds over each cell, per area
-        for name, nn in (("sigma_xx", sx * sx), ("sigma_xz", sx * sz), ("sigma_zz", sz * sz)):
-            unc[name] += line * nn
+        for name, g in zip(FIELDS, (0.5, 0.5 * sx, 0.5 * sz, sx * sx, sx * sz, sz * sz)):
+            unc[name] += line * g
         walls[wall] += fe * np.array([sx, sz])
         if wall == "bottom":
             bottom[min(max(int((xe + w) / bx.dx), 0), nx - 1)] += fe * abs(sz) / bx.dx
@@ -228,9 +232,9 @@ def solve_box(scene, ang: AngularGrid, cell: float, tol: float = 1e-10) -> BoxSo
         walls["left"] += bx.dz * (ol[:, left] @ (wt * np.abs(a.nx) * dirs)[:, left].T).sum(axis=0)
         walls["right"] += bx.dz * (orr[:, right] @ (wt * a.nx * dirs)[:, right].T).sum(axis=0)
     bottom += ob[:, down] @ (wt * a.mu * a.mu)[down]
-    fields = {"sigma_xx": psi @ (wt * a.nx ** 2) + unc["sigma_xx"],
-              "sigma_xz": psi @ (wt * a.nx * a.mu) + unc["sigma_xz"],
-              "sigma_zz": psi @ (wt * a.mu ** 2) + unc["sigma_zz"]}
+    # p = int psi / D, J = int psi n / D, sigma = int psi n n (the paper's normalization, D = 2)
+    weights = (wt / 2, wt * a.nx / 2, wt * a.mu / 2, wt * a.nx ** 2, wt * a.nx * a.mu, wt * a.mu ** 2)
+    fields = {name: psi @ g + unc[name] for name, g in zip(FIELDS, weights)}
     total = sum(walls.values())
     ledger = float(np.linalg.norm(applied - total) / np.linalg.norm(applied))
     xs = -w + (np.arange(nx) + 0.5) * bx.dx

@@ -124,6 +124,16 @@ class TransportResult:
         idx = np.searchsorted(edges, self.z) - 1
         return np.array([f[idx == i].mean() for i in range(edges.size - 1)])
 
+    def cell_average(self, name: str, x_edges: np.ndarray, z_edges: np.ndarray) -> np.ndarray:
+        """A box field averaged over the cells of another grid (by area of overlap), shape
+        (len(z_edges) - 1, len(x_edges) - 1): how a Monte Carlo field tally bins it."""
+        def overlap(centres, edges):
+            d = centres[1] - centres[0]
+            lo, hi = centres - d / 2, centres + d / 2
+            o = np.clip(np.minimum(hi[None, :], edges[1:, None]) - np.maximum(lo[None, :], edges[:-1, None]), 0, None)
+            return o / o.sum(axis=1, keepdims=True)
+        return overlap(self.z, z_edges) @ self.fields[name] @ overlap(self.x, x_edges).T
+
     def summary(self) -> dict:
         """The JSON record (``chainsplit transport --json``)."""
         out = {"scene": self.scene.to_dict(), "bottom_integral": float(self.wall_forces["bottom"][-1]),
