@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from chainsplit.numerics.transport import transport
+
 from .common import Check, elastic, plt, profile_width, verdict
 from .simulations import Context
 
@@ -56,7 +58,7 @@ def run(ctx: Context) -> list[Check]:
     rng = np.random.default_rng(11)
     p = plt()
     fig, axes = p.subplots(1, len(hs), figsize=(6 * len(hs), 4.3), squeeze=False)
-    rows, checks = [], []
+    rows, checks, exact_rows = [], [], []
     for ax, h in zip(axes[0], hs):
         shapes, boots, runs = {}, {}, {}
         for name, (scene, ov) in MODELS.items():
@@ -74,6 +76,25 @@ def run(ctx: Context) -> list[Check]:
         xw, dx = x[win], x[1] - x[0]
         ge = elastic(xw, h)
         ge = ge / (ge.sum() * dx)
+        # the exact solution of the annealed medium's equation in the same box
+        ann = runs["annealed"]
+        exact = transport(ann.scene)
+        prof = ann.profile()
+        ex_g = exact.bottom_binned(prof["edges"])
+        zmax = float(np.max(np.abs((prof["G"] - ex_g) / np.where(prof["G_error"] > 0, prof["G_error"], np.inf))))
+        exg = ex_g[win] / (ex_g[win].sum() * dx)
+        es = profile_width(xw, exg)
+        egauss = np.exp(-xw ** 2 / (2 * es * es))
+        egauss /= egauss.sum() * dx
+        exact_rows.append((h, _l1(exg, ge, dx), _l1(exg, egauss, dx), es / h, exact))
+        checks.append(Check(
+            f"annealed response = exact transport (h={h})", "the annealed medium is the stochastic process of the "
+            "linear Boltzmann equation: its bottom profile is the equation's exact solution",
+            f"bottom integral {exact.wall_forces['bottom'][-1]:.5f} (exact)", zmax, "", verdict(zmax < 4),
+            f"largest |MC - exact| / se over the {prof['G'].size} bins < 4 (a false alarm below 1 %)",
+            f"{ann.samples} annealed samples, bottom integral {ann.bottom_integral().mean:.5f} +- "
+            f"{ann.bottom_integral().error:.5f}; exact transport {exact.angles} angles, {exact.cells} cells, "
+            f"k = {exact.k:.4f}, {exact.wall_seconds:.0f} s"))
         for name, g in shapes.items():
             s = profile_width(xw, g)
             gauss = np.exp(-xw ** 2 / (2 * s * s))
@@ -110,15 +131,17 @@ def run(ctx: Context) -> list[Check]:
     fig.savefig(path, dpi=150)
     p.close(fig)
     h = hs[-1]
-    ann = next(r for r in rows if r[0] == h and r[1] == "annealed")
+    _, d_e, d_g, w_ex, exact = exact_rows[-1]
     detail = "; ".join(f"h={hh} {nm} ({k} samples): L1 to G_e {de:.3f}+-{ee:.3f}, to Gaussian {dg:.3f}, "
                        f"rms width/h {w:.3f}{'' if ok else ' (NOT trustworthy)'}"
                        for hh, nm, k, de, ee, dg, w, ok in rows)
     checks.insert(0, Check(
-        f"annealed response at h={h} vs G_e", "the Boltzmann theory gives an elastic-like response "
-        "at h >> lambda", "close to G_e", f"L1 to G_e {ann[3]:.3f}+-{ann[4]:.3f}, to Gaussian {ann[5]:.3f}", "",
-        verdict(ann[3] < ann[5] and ann[7]), "closer to G_e than to the Gaussian of the same width, "
-        "and a trustworthy tally", detail, figures=[path], extra={"rows": rows}))
+        f"Boltzmann response at h={h} vs G_e", "the Boltzmann theory gives an elastic-like response "
+        "at h >> lambda (read on the exact solution of its equation)", "closer to G_e than to a Gaussian",
+        f"L1 to G_e {d_e:.3f}, to Gaussian {d_g:.3f}", "", verdict(d_e < d_g),
+        "the exact solution's profile (normalized on |x| <= 2h) closer to G_e than to the Gaussian of the "
+        "same width; exact, so no error bar", f"exact transport (k = {exact.k:.4f}), rms width/h {w_ex:.3f}; "
+        "Monte Carlo: " + detail, figures=[path], extra={"rows": rows}))
     for c in checks:
         c.figures = [path]
     return checks

@@ -124,6 +124,14 @@ class TransportResult:
         idx = np.searchsorted(edges, self.z) - 1
         return np.array([f[idx == i].mean() for i in range(edges.size - 1)])
 
+    def bottom_binned(self, edges: np.ndarray) -> np.ndarray:
+        """A box's bottom profile G(x) averaged over the bins [edges[i], edges[i+1]] (by
+        overlap), per unit length: how the Monte Carlo's bottom tally bins it."""
+        d = self.x[1] - self.x[0]
+        lo, hi = self.x - d / 2, self.x + d / 2
+        over = np.clip(np.minimum(hi[None, :], edges[1:, None]) - np.maximum(lo[None, :], edges[:-1, None]), 0, None)
+        return over @ self.bottom_profile / np.diff(edges)
+
     def cell_average(self, name: str, x_edges: np.ndarray, z_edges: np.ndarray) -> np.ndarray:
         """A box field averaged over the cells of another grid (by area of overlap), shape
         (len(z_edges) - 1, len(x_edges) - 1): how a Monte Carlo field tally bins it."""

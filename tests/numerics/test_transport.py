@@ -163,14 +163,6 @@ def test_box_against_monte_carlo():
         for c in (0, 1):
             assert close(f.mean[c], f.error[c], fine.wall_forces[wall][c], coarse.wall_forces[wall][c]), (wall, c)
     prof = r.profile()
-    width = prof["edges"][1] - prof["edges"][0]
-
-    def binned(t):   # the solver's G(x) integrated over the Monte Carlo's bins (by overlap)
-        dx = t.x[1] - t.x[0]
-        lo, hi = t.x - dx / 2, t.x + dx / 2
-        e = prof["edges"]
-        over = np.clip(np.minimum(hi[None, :], e[1:, None]) - np.maximum(lo[None, :], e[:-1, None]), 0, None)
-        return over @ t.bottom_profile / width
-    bf, bc = binned(fine), binned(coarse)
+    bf, bc = fine.bottom_binned(prof["edges"]), coarse.bottom_binned(prof["edges"])
     for m, e, a, b in zip(prof["G"], prof["G_error"], bf, bc):
         assert close(m, e, a, b), (m, e, a, b)
