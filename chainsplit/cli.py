@@ -232,6 +232,13 @@ def cmd_bench(args) -> int:
         print((out / "bench_accuracy.md").read_text())
         print("wrote " + ", ".join(str(f) for f in files))
         return 0
+    if args.what == "transport":
+        from chainsplit.numerics.transport.bench import transport_bench, write_report as write_transport
+
+        files = write_transport(transport_bench(quick=args.quick), out)
+        print((out / "bench_transport.md").read_text())
+        print("wrote " + ", ".join(str(f) for f in files))
+        return 0
     from chainsplit.numerics.mc.bench import mc_bench, write_report
 
     res = mc_bench(quick=args.quick)
@@ -356,7 +363,7 @@ def build_parser() -> argparse.ArgumentParser:
     ck.set_defaults(func=cmd_check)
 
     b = sub.add_parser("bench", help="benchmarks: accuracy against time ('accuracy'), Monte Carlo throughput ('mc')")
-    b.add_argument("what", choices=["accuracy", "mc"], help="which benchmark")
+    b.add_argument("what", choices=["accuracy", "mc", "transport"], help="which benchmark")
     b.add_argument("--out", default=None, help="output folder (default results/)")
     b.add_argument("--quick", action="store_true", help="fewer repeats")
     b.set_defaults(func=cmd_bench)

@@ -1,0 +1,119 @@
+"""What accuracy costs in time: the deterministic solver against the Monte Carlo
+(``chainsplit bench transport``).
+
+Two quantities: the mid-layer stress ratio of a confined slab, and the bottom integral of
+a box (the shipped ``annealed`` box with --quick, Figure 4's 500 x 400 otherwise).  For
+each: the solver at several resolutions (error against its finest one) and the Monte
+Carlo at several sample counts (error: its standard error, with its distance from the
+reference beside it), with the measured wall time of each, in one table and one log-log
+plot.  Then the speed targets.  All from one run on one machine.
+"""
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+from ..mc.run import run
+from ..mc.scene import load
+from .solve import critical, transport
+
+__all__ = ["transport_bench", "write_report"]
+
+
+def _timed(fn):
+    t0 = time.perf_counter()
+    v = fn()
+    return v, time.perf_counter() - t0
+
+
+def _study(name, scene, value_of, grids, reference, mc_value, samples):
+    """Rows (quantity, method, setting, value, error, seconds)."""
+    ref, tref = _timed(lambda: value_of(transport(scene, *reference)))
+    rows = [(name, "solver", f"{reference[0]} angles, {reference[1]} cells/lambda (reference)", ref, 0.0, tref)]
+    for n, c in grids:
+        v, t = _timed(lambda: value_of(transport(scene, n, c)))
+        rows.append((name, "solver", f"{n} angles, {c} cells/lambda", v, abs(v - ref) / abs(ref), t))
+    for k in samples:
+        (m, se), t = _timed(lambda: mc_value(run(scene, k, seed=1)))
+        rows.append((name, "Monte Carlo", f"{k} samples (|MC - ref| / ref = {abs(m - ref) / abs(ref):.1e})", m,
+                     se / abs(ref), t))
+    return rows
+
+
+def _slab_ratio(r):
+    return r.stress_ratio_mid()
+
+
+def _mc_ratio(r):
+    # the middle fifth of a 10-slab field grid: slabs 4 and 5; error from the slabs' own
+    # standard errors (ratio of means, first order)
+    xx, zz = r.field("sigma_xx"), r.field("sigma_zz")
+    a, b = xx.mean[4:6, 0].mean(), zz.mean[4:6, 0].mean()
+    ea, eb = math.hypot(*xx.error[4:6, 0]) / 2, math.hypot(*zz.error[4:6, 0]) / 2
+    return a / b, a / b * math.hypot(ea / a, eb / b)
+
+
+def transport_bench(quick: bool = False) -> dict:
+    slab = load("confined", ["geometry.height=50"])   # the Monte Carlo as shipped: full branching, roulette
+    rows = _study("confined slab sigma_xx/sigma_zz (2-D, 60deg, h = 50)", slab, _slab_ratio,
+                  [(64, 10), (128, 20), (256, 40)], (1024, 80), _mc_ratio,
+                  (4096, 16384, 65536) if quick else (4096, 16384, 65536, 262144))
+    box = load("annealed", [] if quick else ["geometry.width=500", "geometry.height=400"])
+
+    def mc_bottom(r):
+        e = r.bottom_integral()
+        return e.mean, e.error
+    rows += _study("bottom integral of the box " + ("200 x 100" if quick else "500 x 400"), box,
+                   lambda r: r.wall_forces["bottom"][-1], [(64, 4), (128, 8)], (256, 16) if quick else (192, 12),
+                   mc_bottom, (4096, 16384, 65536) if quick else (4096, 16384, 65536, 262144))
+    targets = {}
+    # 2-D slab at H = H_c / 2 converged to 1e-6: the default resolution against a fine one
+    s = load("confined")
+    Hc = critical(s, "geometry.height")["critical_value"]
+    half = load("confined", [f"geometry.height={Hc / 2!r}"])
+    fine = transport(half, 1024, 160).stress_ratio_mid()
+    r, t = _timed(lambda: transport(half))
+    targets["2-D slab at H_c/2, default grid: seconds"] = t
+    targets["2-D slab at H_c/2, default grid: relative error of the mid ratio"] = abs(r.stress_ratio_mid() - fine) / fine
+    # H_c of a 2-D slab: the default grid's value against a fine one
+    hc_fine = critical(s, "geometry.height", angles=1024, cells=80)["critical_value"]
+    rec, t = _timed(lambda: critical(s, "geometry.height"))
+    targets["2-D slab H_c, default grid: seconds"] = t
+    targets["2-D slab H_c, default grid: relative error"] = abs(rec["critical_value"] - hc_fine) / hc_fine
+    return {"rows": rows, "targets": targets}
+
+
+def write_report(res: dict, out: Path) -> list[Path]:
+    """``bench_transport.md`` and ``bench_transport.png`` in ``out``."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    lines = ["# Accuracy against time: exact transport and the Monte Carlo", "",
+             "Solver error: relative to its own finest grid (the reference row). Monte Carlo error: its "
+             "relative standard error, with its distance from the reference beside it. Wall times of one "
+             "run on this machine (2 cores).", "",
+             "| quantity | method | setting | value | relative error | seconds |", "|---|---|---|---|---|---|"]
+    for q, m, setting, v, e, t in res["rows"]:
+        lines.append(f"| {q} | {m} | {setting} | {v:.8g} | {e:.1e} | {t:.2f} |")
+    lines += ["", "## Speed targets", "", "| what | value |", "|---|---|"]
+    lines += [f"| {k} | {v:.3g} |" for k, v in res["targets"].items()]
+    (out / "bench_transport.md").write_text("\n".join(lines) + "\n")
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    for ax, q in zip(axes, dict.fromkeys(r[0] for r in res["rows"])):
+        for m, style in (("solver", "o-"), ("Monte Carlo", "s--")):
+            pts = [(t, e) for qq, mm, _, _, e, t in res["rows"] if qq == q and mm == m and e > 0]
+            if pts:
+                ax.loglog(*zip(*pts), style, label=m)
+        ax.set_title(q, fontsize=9)
+        ax.set_xlabel("wall time (s)")
+        ax.set_ylabel("relative error")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "bench_transport.png", dpi=130)
+    plt.close(fig)
+    return [out / "bench_transport.md", out / "bench_transport.png"]

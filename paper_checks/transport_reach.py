@@ -1,0 +1,96 @@
+"""How far the hydrodynamic limit reaches: the exact slab against the P1 closure.
+
+Splitting multiplies force by a0 > 1 per collision, so a thick enough layer is
+supercritical (no steady state), while the elastic regime of the closure needs the layer
+to be much thicker than the few mean free paths over which the non-hydrodynamic angular
+modes relax.  For each law and theta_M this check measures, with the deterministic solver
+(``numerics.transport``) of the annealed medium's equation:
+
+* the critical thickness H_c of a confined slab (periodic sides, uniform load), in mean
+  free paths and as alpha H_c / lambda;
+* the stress ratio sigma_xx / sigma_zz in the middle fifth of the slab against H / H_c,
+  beside the closure's confined ratio (P1), and its value just below criticality as
+  (r - 1/(D-1)) / (nu_P1 - 1/(D-1)), the share of the closure's excess over the classical
+  bound that the exact solution reaches.
+
+Not measured yet: the critical side of a square box, the decay length of the slowest
+non-hydrodynamic mode, and the P1 prediction of H_c itself.
+"""
+from __future__ import annotations
+
+
+from chainsplit.numerics.mc.scene import from_dict
+from chainsplit.numerics.moments import moments
+from chainsplit.numerics.poisson import confined_ratio, nu
+from chainsplit.numerics.transport import critical, transport
+
+from .common import Check, plt
+from .simulations import Context
+
+FRACTIONS = (0.25, 0.5, 0.75, 0.9, 0.97)
+#: grid of the study (angles, cells per lambda): its ratios are good to about 1e-3, far
+#: finer than the distances to P1 it measures (several per cent)
+GRID = {2: (128, 20), 3: (32, 20)}
+CASES_QUICK = (("independent-angles", 2, "60deg"), ("symmetric-uniform-angle", 3, "45deg"))
+CASES_FULL = tuple((law, dim, th) for dim in (2, 3)
+                   for law in ("symmetric-uniform-angle", "symmetric-uniform-cap", "independent-angles")
+                   for th in ("20deg", "30deg", "45deg", "60deg"))
+
+
+def slab(law: str, dim: int, theta: str, height: float = 100.0):
+    return from_dict({"geometry": {"dim": dim, "width": 100.0, "height": float(height), "sides": "periodic"},
+                      "source": {"kind": "uniform"}, "medium": {"kind": "annealed", "defect_density": 0.028},
+                      "splitting": {"law": law, "theta_max": theta},
+                      "effects": {"merging": False, "small_forces": "none", "cutoff": 0.0}}, "reach")
+
+
+def run(ctx: Context) -> list[Check]:
+    cases = CASES_QUICK if ctx.quick else CASES_FULL
+    rows = []
+    p = plt()
+    fig, axes = p.subplots(1, 2, figsize=(11, 4.3))
+    for law, dim, th in cases:
+        s = slab(law, dim, th)
+        lam = s.mean_free_path
+        n, c = GRID[dim]
+        Hc = critical(s, "geometry.height", angles=n, cells=c, rtol=1e-5)["critical_value"]
+        m = moments(law, th, dim, 15)
+        k0 = float(confined_ratio(law, th, dim))
+        nu_p1 = float(nu(law, th, dim, 15).nu)
+        ratios = [transport(slab(law, dim, th, f * Hc), angles=n, cells=c).stress_ratio_mid() for f in FRACTIONS]
+        bound = 1 / (dim - 1)
+        reach = (ratios[-1] - bound) / (k0 - bound)
+        rows.append((law, dim, th, Hc / lam, float(m.alpha) * Hc / lam, k0, nu_p1, ratios, reach,
+                     max(ratios) < k0))
+        line, = axes[dim - 2].plot(FRACTIONS, ratios, "o-", ms=3, label=f"{law}, {th}")
+        axes[dim - 2].axhline(k0, color=line.get_color(), ls="--", lw=0.8)
+    for ax, dim in zip(axes, (2, 3)):
+        ax.axhline(1 / (dim - 1), color="k", lw=0.6)
+        ax.set_xlabel("H / H_c (slab thickness over its critical thickness)")
+        ax.set_ylabel("sigma_xx / sigma_zz, middle fifth")
+        ax.set_title(f"D = {dim}: exact (points) and P1's confined ratio (dashed); 1/(D-1) solid", fontsize=9)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    path = ctx.out / "transport_reach.png"
+    fig.savefig(path, dpi=150)
+    p.close(fig)
+    table = "; ".join(f"{law} D={dim} {th}: H_c = {hc:.2f} lambda (alpha H_c/lambda = {ahc:.3f}), exact ratio at "
+                      f"0.97 H_c {r[-1]:.4f} against P1 {k0:.4f}, reach {reach:.2f}"
+                      for law, dim, th, hc, ahc, k0, _, r, reach, _below in rows)
+    best = max(rows, key=lambda r: r[8])
+    worst = min(rows, key=lambda r: r[8])
+    below = all(r[9] for r in rows)
+    conclusion = (f"Just below criticality the exact confined ratio covers between {worst[8]:.0%} "
+                  f"({worst[0]}, D = {worst[1]}, {worst[2]}) and {best[8]:.0%} ({best[0]}, D = {best[1]}, "
+                  f"{best[2]}) of the closure's excess over 1/(D-1). "
+                  + ("At every thickness studied the exact ratio stays below P1's value, so in the annealed medium "
+                     "the closure's nu is not reached before the layer becomes supercritical. " if below else
+                     "Some layers reach P1's value below H_c (see the rows). ")
+                  + f"H_c is only {min(r[3] for r in rows):.1f} to {max(r[3] for r in rows):.1f} mean free paths, "
+                  f"and alpha H_c / lambda stays between {min(r[4] for r in rows):.2f} and {max(r[4] for r in rows):.2f}.")
+    return [Check("reach of the hydrodynamic limit (exact slabs)", "(not in the paper) the confined layer's "
+                  "stress ratio reaches the closure's value in layers thick against lambda but below H_c",
+                  "P1's confined ratio", f"reach {worst[8]:.2f} to {best[8]:.2f}", "", "MEASURED",
+                  "share of P1's excess over 1/(D-1) reached by the exact ratio at 0.97 H_c",
+                  conclusion + " " + table, figures=[path], extra={"rows": [r[:7] + (list(r[7]), r[8]) for r in rows]})]
+
