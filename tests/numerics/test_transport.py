@@ -166,3 +166,19 @@ def test_box_against_monte_carlo():
     bf, bc = fine.bottom_binned(prof["edges"]), coarse.bottom_binned(prof["edges"])
     for m, e, a, b in zip(prof["G"], prof["G_error"], bf, bc):
         assert close(m, e, a, b), (m, e, a, b)
+
+
+@pytest.mark.parametrize("scene,overrides", [("confined", ["geometry.height=60"]), ("annealed", []),
+                                             ("confined3d", ["geometry.height=30"])])
+def test_multiplication_eigenvalue_against_monte_carlo_power_iteration(scene, overrides):
+    # k of the deterministic solver (Arnoldi on the sweep) against the annealed engine's
+    # power iteration over generations of collisions (20000 sites, 200 active generations
+    # in 10 batches).  Rule: |MC - exact| < 4 standard errors of the batch means
+    # (the discretization error of k is below 1e-6 here).
+    from chainsplit.numerics.mc.generations import multiplication_mc
+    from chainsplit.numerics.transport import multiplication_of
+    s = load(scene, overrides)
+    exact = multiplication_of(s)
+    mc = multiplication_mc(s, sites=20000, generations=250, skip=50, seed=7)
+    assert abs(mc.k - exact) < 4 * mc.error, (mc.k, mc.error, exact)
+    assert 0 < exact < 1
