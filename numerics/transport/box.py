@@ -175,15 +175,19 @@ def box_k(scene, ang: AngularGrid, cell: float) -> float:
     return box_multiplication(_grid(scene, ang, cell))
 
 
-def _beams(scene):
-    """(x0, phi0, f) of the scene's source (phi from the vertical, towards +x)."""
+def _beams(scene, bx: _Box):
+    """(x0, phi0, f) of the scene's source (phi from the vertical, towards +x).  A uniform
+    load (on the annealed medium: one vertical chain at a uniformly random x) is a vertical
+    beam through the middle of every column, sharing the force: on the grid that is exact,
+    since a vertical beam deposits the same collisions in its column wherever it enters it."""
     F, kind = scene.source.force, scene.source.kind
     if kind == "two-chains":
         th = scene.theta0
         return [(0.0, th, F / (2 * math.cos(th))), (0.0, -th, F / (2 * math.cos(th)))]
     if kind == "vertical":
         return [(0.0, 0.0, F)]
-    raise ValueError("a uniform load is a slab problem (transport solves it laterally uniform)")
+    xs = -bx.w + (np.arange(bx.nx) + 0.5) * bx.dx
+    return [(float(x), 0.0, F / bx.nx) for x in xs]
 
 
 def solve_box(scene, ang: AngularGrid, cell: float, tol: float = 1e-10) -> BoxSolution:
@@ -203,7 +207,7 @@ def solve_box(scene, ang: AngularGrid, cell: float, tol: float = 1e-10) -> BoxSo
     unc = {name: np.zeros((nz, nx)) for name in FIELDS}
     applied = np.zeros(2)
     n = ang.mu.size
-    for x0, phi0, f in _beams(scene):
+    for x0, phi0, f in _beams(scene, bx):
         sx, sz = math.sin(phi0), math.cos(phi0)
         applied += f * np.array([sx, sz])
         mass, wall, xe, fe = bx.trace(x0, phi0, f)

@@ -49,9 +49,6 @@ def _check(scene: Scene, angles: int | None, cells: int | None) -> tuple[int, in
         raise SceneError(f"geometry.dim = 3 with sides = {g.sides!r} and source.kind = {scene.source.kind!r}: "
                          "in 3-D this version solves laterally uniform slabs only (sides = 'periodic', "
                          "source.kind = 'uniform')")
-    if not slab and scene.source.kind == "uniform":
-        raise SceneError("source.kind = 'uniform' with absorbing sides: the deterministic solver takes a uniform "
-                         "load on a slab (geometry.sides = 'periodic')")
     if not slab and scene.kernel.kind != "law":
         raise SceneError("kernel.kind = 'isotropic': the box solver takes split laws only (slabs take both)")
     if angles is None:

@@ -81,8 +81,6 @@ def test_force_ledger_and_equilibrium(dim, law):
 def test_refusals():
     with pytest.raises(SupercriticalError, match=r"k = 1\.0[0-9]+ >= 1"):
         transport(slab(geometry={"height": 200.0}))
-    with pytest.raises(SceneError, match="uniform load on a slab"):
-        transport(slab(geometry={"sides": "absorbing"}))
     with pytest.raises(SceneError, match="in 3-D this version solves laterally uniform slabs only"):
         transport(slab(dim=3, source={"kind": "vertical"}))
     with pytest.raises(SceneError, match="angles = 30"):
@@ -182,3 +180,18 @@ def test_multiplication_eigenvalue_against_monte_carlo_power_iteration(scene, ov
     mc = multiplication_mc(s, sites=20000, generations=250, skip=50, seed=7)
     assert abs(mc.k - exact) < 4 * mc.error, (mc.k, mc.error, exact)
     assert 0 < exact < 1
+
+
+def test_uniform_load_on_a_box_with_absorbing_sides():
+    # the uniform load as a beam per column (exact on the grid) against the annealed
+    # engine's uniform load (one vertical chain at a random x per sample); rule: each wall's
+    # vertical and horizontal force within 4 standard errors (the solver's error here is
+    # below 1e-3 of them)
+    s = load("confined", ["geometry.sides=absorbing", "geometry.height=60", "effects.branching=sample",
+                          "effects.small_forces=none"])
+    exact = transport(s)
+    assert exact.ledger_residual < 1e-9
+    r = run(s, 65536, seed=5)
+    for wall in ("top", "bottom", "left", "right"):
+        e = r.wall_force(wall)
+        assert np.all(np.abs(e.mean - exact.wall_forces[wall]) < 4 * e.error + 1e-3 * np.abs(exact.wall_forces[wall]))
