@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from chainsplit.numerics.mc.scene import from_dict
+from chainsplit.numerics.transport import critical, multiplication_of
 
 from .common import Check, verdict
 from .simulations import Context
@@ -29,10 +30,30 @@ def run(ctx: Context) -> list[Check]:
     first_bad = {th: next((w for t, w, *_, ok, _c in rows if t == th and not ok), None) for th in ("30deg", "60deg")}
     detail = "; ".join(f"theta_M={t} 2w={w}: {m:.3g}+-{e:.2g} (tail {ts:.1f}, VOV {v:.2g}, "
                        f"{'ok' if ok else 'NOT trustworthy'}, capped {c})" for t, w, m, e, ts, v, ok, c in rows)
-    return [Check("critical size of the annealed model", "(not in the paper) the P1 closure predicts no "
+    # the exact eigenvalue: a box's k grows with its width towards the slab's (periodic
+    # sides), so the slab's k at h = 100 bounds every width's
+    exact = []
+    for theta in ("30deg", "60deg"):
+        sl = from_dict(scene(100, 100, theta).to_dict() | {"geometry": {"width": 100.0, "height": 100.0,
+                                                                         "sides": "periodic"},
+                                                           "source": {"kind": "uniform"}}, "slab")
+        # coarse grids: k to about 1e-5, far below the margins measured here
+        k_inf = multiplication_of(sl, angles=128, cells=20)
+        Hc = critical(sl, "geometry.height", angles=128, cells=20, rtol=1e-5)["critical_value"]
+        k400 = multiplication_of(scene(400, 100, theta), angles=64, cells=4)
+        exact.append((theta, k400, k_inf, Hc))
+    ex_text = "; ".join(f"theta_M={t}: k(2w=400) = {a:.4f}, k(2w -> infinity) = {b:.4f} (slab), critical "
+                        f"thickness {c:.1f}" for t, a, b, c in exact)
+    checks = [Check("annealed boxes at h=100 subcritical at every width (exact)", "(not in the paper) whether "
+                    "the annealed branching process grows in wide boxes", "k < 1 for every width",
+                    max(b for _, _, b, _ in exact), "", verdict(all(b < 1 for _, _, b, _ in exact)),
+                    "the slab's k (the limit of wide boxes) below 1, exact transport",
+                    ex_text + ". At 60deg the slab is close to critical, so branch sampling's weights become heavy "
+                    "tailed in wide boxes: the Monte Carlo's loss of trust there is variance, not growth")]
+    return checks + [Check("critical size of the annealed model", "(not in the paper) the P1 closure predicts no "
                   "growth; the branching process does grow in wide boxes", "no growth",
                   f"first untrustworthy width: {first_bad}", "",
                   verdict(all(ok for t, w, *_, ok, _c in rows if w <= 400 and t == "30deg")),
                   "the validation runs' boxes (theta_M = 30deg, 2w <= 400) must be trustworthy",
-                  "h = 100, branch sampling, no cutoff; " + detail,
+                  "h = 100, branch sampling, no cutoff; " + detail + "; exact: " + ex_text,
                   extra={"rows": rows})]
