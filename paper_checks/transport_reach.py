@@ -13,8 +13,10 @@ modes relax.  For each law and theta_M this check measures, with the determinist
   (r - 1/(D-1)) / (nu_P1 - 1/(D-1)), the share of the closure's excess over the classical
   bound that the exact solution reaches.
 
-Not measured yet: the critical side of a square box, the decay length of the slowest
-non-hydrodynamic mode, and the P1 prediction of H_c itself.
+* the decay length of the slowest non-hydrodynamic mode of the infinite medium
+  (``transport.relaxation_length``) against H_c: the width of the window.
+
+Not measured yet: the critical side of a square box, and the P1 prediction of H_c itself.
 """
 from __future__ import annotations
 
@@ -22,7 +24,8 @@ from __future__ import annotations
 from chainsplit.numerics.mc.scene import from_dict
 from chainsplit.numerics.moments import moments
 from chainsplit.numerics.poisson import confined_ratio, nu
-from chainsplit.numerics.transport import critical, transport
+from chainsplit.numerics.transport import critical, relaxation_length, transport
+from chainsplit.numerics.transport.solve import angular_grid
 
 from .common import Check, plt
 from .simulations import Context
@@ -57,11 +60,12 @@ def run(ctx: Context) -> list[Check]:
         m = moments(law, th, dim, 15)
         k0 = float(confined_ratio(law, th, dim))
         nu_p1 = float(nu(law, th, dim, 15).nu)
+        L_nh, zeros = relaxation_length(angular_grid(s, n), 1.0)
         ratios = [transport(slab(law, dim, th, f * Hc), angles=n, cells=c).stress_ratio_mid() for f in FRACTIONS]
         bound = 1 / (dim - 1)
         reach = (ratios[-1] - bound) / (k0 - bound)
         rows.append((law, dim, th, Hc / lam, float(m.alpha) * Hc / lam, k0, nu_p1, ratios, reach,
-                     max(ratios) < k0))
+                     max(ratios) < k0, L_nh, zeros))
         line, = axes[dim - 2].plot(FRACTIONS, ratios, "o-", ms=3, label=f"{law}, {th}")
         axes[dim - 2].axhline(k0, color=line.get_color(), ls="--", lw=0.8)
     for ax, dim in zip(axes, (2, 3)):
@@ -74,9 +78,10 @@ def run(ctx: Context) -> list[Check]:
     path = ctx.out / "transport_reach.png"
     fig.savefig(path, dpi=150)
     p.close(fig)
-    table = "; ".join(f"{law} D={dim} {th}: H_c = {hc:.2f} lambda (alpha H_c/lambda = {ahc:.3f}), exact ratio at "
+    table = "; ".join(f"{law} D={dim} {th}: H_c = {hc:.2f} lambda (alpha H_c/lambda = {ahc:.3f}), slowest "
+                      f"non-hydrodynamic decay length {L:.2f} lambda (H_c / it = {hc / L:.1f}), exact ratio at "
                       f"0.97 H_c {r[-1]:.4f} against P1 {k0:.4f}, reach {reach:.2f}"
-                      for law, dim, th, hc, ahc, k0, _, r, reach, _below in rows)
+                      for law, dim, th, hc, ahc, k0, _, r, reach, _below, L, _z in rows)
     best = max(rows, key=lambda r: r[8])
     worst = min(rows, key=lambda r: r[8])
     below = all(r[9] for r in rows)
@@ -87,7 +92,10 @@ def run(ctx: Context) -> list[Check]:
                      "the closure's nu is not reached before the layer becomes supercritical. " if below else
                      "Some layers reach P1's value below H_c (see the rows). ")
                   + f"H_c is only {min(r[3] for r in rows):.1f} to {max(r[3] for r in rows):.1f} mean free paths, "
-                  f"and alpha H_c / lambda stays between {min(r[4] for r in rows):.2f} and {max(r[4] for r in rows):.2f}.")
+                  f"and alpha H_c / lambda stays between {min(r[4] for r in rows):.2f} and {max(r[4] for r in rows):.2f}; "
+                  f"the window exists in the sense that H_c is {min(r[3] / r[10] for r in rows):.1f} to "
+                  f"{max(r[3] / r[10] for r in rows):.1f} times the slowest non-hydrodynamic decay length, "
+                  "but within it the exact ratio approaches P1's only partly.")
     return [Check("reach of the hydrodynamic limit (exact slabs)", "(not in the paper) the confined layer's "
                   "stress ratio reaches the closure's value in layers thick against lambda but below H_c",
                   "P1's confined ratio", f"reach {worst[8]:.2f} to {best[8]:.2f}", "", "MEASURED",

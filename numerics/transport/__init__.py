@@ -6,8 +6,9 @@ linear discontinuous finite elements in depth, GMRES and Arnoldi on compiled swe
 isotropic kernel); ``slab`` solves laterally uniform slabs (fixed source, multiplication
 eigenvalue, critical thickness, Milne's extrapolation length); ``solve`` takes a scene.
 """
-from .slab import SupercriticalError, critical_thickness, extrapolation_length, multiplication, solve_slab
+from .slab import (SupercriticalError, critical_thickness, extrapolation_length, multiplication, relaxation_length,
+                   solve_slab)
 from .solve import TransportResult, critical, multiplication_of, transport
 
 __all__ = ["SupercriticalError", "TransportResult", "critical", "critical_thickness", "extrapolation_length",
-           "multiplication", "multiplication_of", "solve_slab", "transport"]
+           "multiplication", "multiplication_of", "relaxation_length", "solve_slab", "transport"]

@@ -30,7 +30,7 @@ from ..jit import kernel
 from .angular import AngularGrid
 
 __all__ = ["SlabSolution", "SupercriticalError", "critical_thickness", "extrapolation_length", "multiplication",
-           "solve_slab"]
+           "relaxation_length", "solve_slab"]
 
 
 class SupercriticalError(ValueError):
@@ -268,3 +268,21 @@ def extrapolation_length(ang: AngularGrid, thickness: float = 40.0, cells: int =
     mid = np.abs(z - thickness / 2) <= thickness / 5
     A, B = np.polyfit(z[mid], phi[mid], 1)
     return float(B / A)
+
+
+def relaxation_length(ang: AngularGrid, lam: float = 1.0) -> tuple[float, int]:
+    """The decay length of the slowest non-hydrodynamic mode of an infinite laterally uniform
+    medium, and the number of hydrodynamic (zero) modes set aside.
+
+    Modes psi = e^(-s z / lambda) chi(n) solve (I - S W) chi = s mu chi.  Force balance makes
+    the force flux through a horizontal plane conserved, which gives the zero eigenvalues (in
+    2-D, x and z: 4 with their Jordan partners, i.e. the constant and linear solutions; in a
+    3-D slab, z only: 2); every other mode relaxes over lambda / |Re s|.  The slowest of these
+    sets the thickness beyond which a layer's middle is hydrodynamic."""
+    A = (np.eye(ang.mu.size) - ang.scatter * ang.weight[None, :]) / ang.mu[:, None]
+    ev = np.linalg.eigvals(A)
+    scale = np.max(np.abs(ev))
+    zero = np.abs(ev) < 1e-7 * scale
+    rest = np.abs(ev[~zero].real)
+    rest = rest[rest > 1e-7 * scale]
+    return float(lam / rest.min()), int(zero.sum())

@@ -63,6 +63,11 @@ def _check(scene: Scene, angles: int | None, cells: int | None) -> tuple[int, in
     return n, c
 
 
+def angular_grid(scene: Scene, n: int):
+    """The scene's angular grid of ``n`` directions (see ``angular.py``)."""
+    return _angular(scene, n)
+
+
 def _angular(scene: Scene, n: int):
     dim = scene.geometry.dim
     count = n // 2 if dim == 2 else n - 1

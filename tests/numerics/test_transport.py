@@ -195,3 +195,19 @@ def test_uniform_load_on_a_box_with_absorbing_sides():
     for wall in ("top", "bottom", "left", "right"):
         e = r.wall_force(wall)
         assert np.all(np.abs(e.mean - exact.wall_forces[wall]) < 4 * e.error + 1e-3 * np.abs(exact.wall_forces[wall]))
+
+
+def test_relaxation_length():
+    # isotropic scattering, c < 1 (3-D slab): the slowest mode is Case's discrete mode,
+    # decay length nu0 with c nu0 artanh(1/nu0) = 1 (solved here by Brent, independently)
+    from scipy.optimize import brentq
+    from chainsplit.numerics.transport import relaxation_length
+    c = 0.9
+    nu0 = brentq(lambda v: c * v * math.atanh(1 / v) - 1, 1 + 1e-12, 50)
+    L, zeros = relaxation_length(grid(3, 64, isotropic_moments(c, 4)))
+    assert zeros == 0 and abs(L - nu0) < 1e-8 * nu0
+    # a split law conserves force: the flux through a horizontal plane gives zero modes,
+    # x and z in 2-D (4 with their Jordan partners), z alone in a 3-D slab (2)
+    from chainsplit.numerics.transport.solve import angular_grid
+    assert relaxation_length(angular_grid(slab(), 64))[1] == 4
+    assert relaxation_length(angular_grid(slab(dim=3, splitting={"law": "symmetric-uniform-angle"}), 32))[1] == 2
