@@ -24,7 +24,9 @@ from __future__ import annotations
 from chainsplit.numerics.mc.scene import from_dict
 from chainsplit.numerics.moments import moments
 from chainsplit.numerics.poisson import confined_ratio, nu
-from chainsplit.numerics.transport import critical, relaxation_length, transport
+from scipy.optimize import brentq
+
+from chainsplit.numerics.transport import critical, multiplication_of, relaxation_length, transport
 from chainsplit.numerics.transport.solve import angular_grid
 
 from .common import Check, plt
@@ -45,6 +47,23 @@ def slab(law: str, dim: int, theta: str, height: float = 100.0):
                       "source": {"kind": "uniform"}, "medium": {"kind": "annealed", "defect_density": 0.028},
                       "splitting": {"law": law, "theta_max": theta},
                       "effects": {"merging": False, "small_forces": "none", "cutoff": 0.0}}, "reach")
+
+
+#: the square box whose critical side is measured (2-D): law, theta_M
+SQUARE = ("independent-angles", "60deg")
+
+
+def square_critical_side(law: str, theta: str, Hc: float) -> float:
+    """The side L of a square box (absorbing walls) with k = 1, by Brent between the slab's
+    critical thickness and 4 times it (a square leaks through its sides, so L > H_c); on a
+    coarse grid (64 angles, 4 cells per lambda: k to about 1e-3)."""
+    def k_minus_1(L):
+        s = from_dict({"geometry": {"width": float(L), "height": float(L)},
+                       "medium": {"kind": "annealed", "defect_density": 0.028},
+                       "splitting": {"law": law, "theta_max": theta},
+                       "effects": {"merging": False, "small_forces": "none", "cutoff": 0.0}}, "square")
+        return multiplication_of(s, angles=64, cells=4) - 1
+    return brentq(k_minus_1, Hc, 4 * Hc, rtol=1e-3)
 
 
 def run(ctx: Context) -> list[Check]:
@@ -82,6 +101,9 @@ def run(ctx: Context) -> list[Check]:
                       f"non-hydrodynamic decay length {L:.2f} lambda (H_c / it = {hc / L:.1f}), exact ratio at "
                       f"0.97 H_c {r[-1]:.4f} against P1 {k0:.4f}, reach {reach:.2f}"
                       for law, dim, th, hc, ahc, k0, _, r, reach, _below, L, _z in rows)
+    sq = next(r for r in rows if (r[0], r[1], r[2]) == (SQUARE[0], 2, SQUARE[1]))
+    lam2 = slab(SQUARE[0], 2, SQUARE[1]).mean_free_path
+    Lc = square_critical_side(SQUARE[0], SQUARE[1], sq[3] * lam2)
     best = max(rows, key=lambda r: r[8])
     worst = min(rows, key=lambda r: r[8])
     below = all(r[9] for r in rows)
@@ -95,7 +117,13 @@ def run(ctx: Context) -> list[Check]:
                   f"and alpha H_c / lambda stays between {min(r[4] for r in rows):.2f} and {max(r[4] for r in rows):.2f}; "
                   f"the window exists in the sense that H_c is {min(r[3] / r[10] for r in rows):.1f} to "
                   f"{max(r[3] / r[10] for r in rows):.1f} times the slowest non-hydrodynamic decay length, "
-                  "but within it the exact ratio approaches P1's only partly.")
+                  "but within it the exact ratio approaches P1's only partly. "
+                  f"A square box ({SQUARE[0]}, {SQUARE[1]}, D = 2) is critical at side {Lc / lam2:.2f} lambda, "
+                  f"against {sq[3]:.2f} lambda for the slab. The P1 closure itself has no critical size: with "
+                  "a1 = 1 its first moment is force balance with no removal term, div sigma = 0, and the "
+                  "growth lambda div J = alpha p is absorbed into the constitutive law (p eliminated), leaving "
+                  "Navier's equations, which have a steady solution at every size; the critical thickness is "
+                  "a property of the kinetic equation that the closure drops.")
     return [Check("reach of the hydrodynamic limit (exact slabs)", "(not in the paper) the confined layer's "
                   "stress ratio reaches the closure's value in layers thick against lambda but below H_c",
                   "P1's confined ratio", f"reach {worst[8]:.2f} to {best[8]:.2f}", "", "MEASURED",
