@@ -182,7 +182,7 @@ def cmd_transport(args) -> int:
 
     scene = _transport_scene(args)
     try:
-        res = transport(scene, angles=args.angles, cells=args.cells)
+        res = transport(scene, angles=args.angles, cells=args.cells, extrapolate=args.extrapolate)
     except (SceneError, SupercriticalError) as e:
         raise UsageError(str(e)) from None
     rec = res.summary()
@@ -205,7 +205,7 @@ def cmd_critical(args) -> int:
 
     scene = _transport_scene(args)
     try:
-        rec = critical(scene, args.vary, angles=args.angles, cells=args.cells)
+        rec = critical(scene, args.vary, angles=args.angles, cells=args.cells, extrapolate=args.extrapolate)
     except (SceneError, ValueError) as e:
         raise UsageError(str(e)) from None
     if args.json:
@@ -351,6 +351,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="override a scene value (repeatable)")
         t.add_argument("--angles", type=int, default=None, help="directions (2-D) or Gauss points in mu (3-D)")
         t.add_argument("--cells", type=int, default=None, help="depth cells per mean free path (default 40)")
+        t.add_argument("--extrapolate", action="store_true",
+                       help="2-D slabs: solve with N and 2N angles and extrapolate to N -> infinity")
         t.add_argument("--json", action="store_true", help="print one JSON object")
         t.set_defaults(func=func)
 

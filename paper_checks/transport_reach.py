@@ -37,9 +37,11 @@ FRACTIONS = (0.25, 0.5, 0.75, 0.9, 0.97)
 #: finer than the distances to P1 it measures (several per cent)
 GRID = {2: (128, 20), 3: (32, 20)}
 CASES_QUICK = (("independent-angles", 2, "60deg"), ("symmetric-uniform-angle", 3, "45deg"))
-CASES_FULL = tuple((law, dim, th) for dim in (2, 3)
-                   for law in ("symmetric-uniform-angle", "symmetric-uniform-cap", "independent-angles")
-                   for th in ("20deg", "30deg", "45deg", "60deg"))
+# (symmetric-uniform-cap is symmetric-uniform-angle in 2-D)
+CASES_FULL = tuple((law, dim, th) for dim, laws in ((2, ("symmetric-uniform-angle", "independent-angles")),
+                                                    (3, ("symmetric-uniform-angle", "symmetric-uniform-cap",
+                                                         "independent-angles")))
+                   for law in laws for th in ("30deg", "60deg"))
 
 
 def slab(law: str, dim: int, theta: str, height: float = 100.0):

@@ -72,10 +72,13 @@ def transport_bench(quick: bool = False) -> dict:
     s = load("confined")
     Hc = critical(s, "geometry.height")["critical_value"]
     half = load("confined", [f"geometry.height={Hc / 2!r}"])
-    fine = transport(half, 1024, 160).stress_ratio_mid()
+    fine = transport(half, 960, 40, extrapolate=True).stress_ratio_mid()
     r, t = _timed(lambda: transport(half))
     targets["2-D slab at H_c/2, default grid: seconds"] = t
     targets["2-D slab at H_c/2, default grid: relative error of the mid ratio"] = abs(r.stress_ratio_mid() - fine) / fine
+    r, t = _timed(lambda: transport(half, 120, extrapolate=True))
+    targets["2-D slab at H_c/2, 120 and 240 angles extrapolated: seconds"] = t
+    targets["2-D slab at H_c/2, 120 and 240 angles extrapolated: relative error"] = abs(r.stress_ratio_mid() - fine) / fine
     # H_c of a 2-D slab: the default grid's value against a fine one
     hc_fine = critical(s, "geometry.height", angles=1024, cells=80)["critical_value"]
     rec, t = _timed(lambda: critical(s, "geometry.height"))

@@ -246,8 +246,9 @@ def solve_box(scene, ang: AngularGrid, cell: float, tol: float = 1e-10) -> BoxSo
     return BoxSolution(xs, zs, fields, bottom, walls, ledger, k, its[0], time.perf_counter() - t0, float(psi.min()))
 
 
-def box_multiplication(bx: _Box, tol: float = 1e-7) -> float:
-    """The generation eigenvalue k (Arnoldi; about 60-90 sweeps for 1e-7)."""
+def box_multiplication(bx: _Box, tol: float = 1e-6) -> float:
+    """The generation eigenvalue k (Arnoldi to a relative tolerance ``tol``: 1e-6 is far
+    below the grid's own error of k, about 1e-4)."""
     val = eigs(bx.operator(generation=True), k=1, which="LM", ncv=30, tol=tol, maxiter=3000,
                v0=np.ones(int(np.prod(bx.shape))), return_eigenvectors=False)
     return float(val[0].real)

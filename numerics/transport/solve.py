@@ -14,8 +14,10 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+import sympy as sp
 from scipy.optimize import brentq
 
+from ..angles import parse_angle
 from ..mc.scene import Scene, SceneError, apply_override, from_dict
 from .angular import cell_grid, grid, isotropic_moments, law_moments
 from .box import box_k, solve_box
@@ -57,6 +59,7 @@ def _check(scene: Scene, angles: int | None, cells: int | None) -> tuple[int, in
     if isinstance(n, bool) or not isinstance(n, int) or n < 8 or n > 4096 or (g.dim == 2 and n % 4):
         raise SceneError(f"angles = {n!r} is not allowed: an integer in [8, 4096]"
                          + (", a multiple of 4 in 2-D" if g.dim == 2 else ""))
+    n = aligned_angles(scene, n)
     c = DEFAULT_CELLS["slab" if slab else "box"] if cells is None else cells
     if isinstance(c, bool) or not isinstance(c, int) or not 1 <= c <= 10000:
         raise SceneError(f"cells = {c!r} (per mean free path) is not allowed: an integer in [1, 10000]")
@@ -66,6 +69,23 @@ def _check(scene: Scene, angles: int | None, cells: int | None) -> tuple[int, in
 def angular_grid(scene: Scene, n: int):
     """The scene's angular grid of ``n`` directions (see ``angular.py``)."""
     return _angular(scene, n)
+
+
+def aligned_angles(scene: Scene, n: int) -> int:
+    """The 2-D angle count actually used for ``n`` asked: the nearest multiple of 4 at or above
+    it that puts theta_M on a cell face (N theta_M / 2 pi an integer), when theta_M is a
+    rational multiple of pi (30deg, 45deg, 60deg, ...).  The kernel jumps at |d| = theta_M;
+    on such grids the error falls cleanly as N^-2 (measured: ratio 3.95-4.0 per doubling),
+    on others it wanders at the 1e-4 level."""
+    if scene.geometry.dim != 2 or scene.kernel.kind != "law":
+        return n
+    r = sp.nsimplify(parse_angle(scene.splitting.theta_max).expr / (2 * sp.pi))
+    if not isinstance(r, sp.Rational) or r == 0:
+        return n
+    step = math.lcm(4, int(r.q))
+    if step > 4096:
+        return n
+    return int(math.ceil(n / step) * step)
 
 
 def _angular(scene: Scene, n: int):
@@ -102,6 +122,7 @@ class TransportResult:
     iterations: int
     wall_seconds: float
     x: np.ndarray | None = None           # box: cell centres across
+    extrapolation_error: float | None = None  # with extrapolate: the correction's size (mid ratio)
     bottom_profile: np.ndarray | None = None   # box: G(x), vertical stress on the bottom per length
 
     @property
@@ -150,6 +171,8 @@ class TransportResult:
                "wall_forces": {k: [float(x) for x in v] for k, v in self.wall_forces.items()},
                "ledger_residual": self.ledger_residual, "k": self.k, "angles": self.angles, "cells": self.cells,
                "iterations": self.iterations, "wall_seconds": round(self.wall_seconds, 4), "depth": self.z.tolist()}
+        if self.extrapolation_error is not None:
+            out["extrapolation_error"] = self.extrapolation_error
         if self.x is None:
             out["stress_ratio_mid"] = self.stress_ratio_mid()
             out |= {k: v.tolist() for k, v in self.fields.items()}
@@ -159,9 +182,17 @@ class TransportResult:
         return out
 
 
-def transport(scene: Scene, angles: int | None = None, cells: int | None = None, tol: float = 1e-12) -> TransportResult:
+def transport(scene: Scene, angles: int | None = None, cells: int | None = None, tol: float = 1e-12,
+              extrapolate: bool = False) -> TransportResult:
     """Solve ``scene`` deterministically (``angles`` directions, ``cells`` depth cells per
-    mean free path).  Raises SupercriticalError (with k) when the geometry multiplies."""
+    mean free path).  Raises SupercriticalError (with k) when the geometry multiplies.
+
+    ``extrapolate`` (2-D slabs with theta_M a rational multiple of pi): solve with N and 2N
+    angles and extrapolate every result to N -> infinity (Richardson, order 2); the result's
+    ``extrapolation_error`` is the size of the correction, an upper estimate of the error
+    left by the angles (the depth grid's is far smaller)."""
+    if extrapolate:
+        return _extrapolated(scene, angles, cells, tol)
     n, c = _check(scene, angles, cells)
     t0 = time.perf_counter()
     g = scene.geometry
@@ -183,6 +214,24 @@ def transport(scene: Scene, angles: int | None = None, cells: int | None = None,
                            ledger, sol.k, n, sol.z.size, sol.iterations, time.perf_counter() - t0)
 
 
+def _extrapolated(scene: Scene, angles, cells, tol) -> TransportResult:
+    n, c = _check(scene, angles, cells)
+    if not (is_slab(scene) and scene.geometry.dim == 2 and aligned_angles(scene, 2 * n) == 2 * n
+            and scene.kernel.kind == "law" and sp.nsimplify(parse_angle(scene.splitting.theta_max).expr / sp.pi)
+            .is_Rational):
+        raise SceneError("--extrapolate: for 2-D slabs whose theta_max is a rational multiple of pi only (where the "
+                         "angular error falls as N^-2)")
+    a, b = transport(scene, n, c, tol), transport(scene, 2 * n, c, tol)
+
+    def rich(x, y):
+        return y + (y - x) / 3
+    out = TransportResult(scene, b.z, {k: rich(a.fields[k], b.fields[k]) for k in b.fields},
+                          {k: rich(a.wall_forces[k], b.wall_forces[k]) for k in b.wall_forces}, b.ledger_residual,
+                          rich(a.k, b.k), 2 * n, b.cells, a.iterations + b.iterations, a.wall_seconds + b.wall_seconds)
+    out.extrapolation_error = abs(out.stress_ratio_mid() - b.stress_ratio_mid())
+    return out
+
+
 def multiplication_of(scene: Scene, angles: int | None = None, cells: int | None = None) -> float:
     """The multiplication eigenvalue k of the scene's geometry."""
     n, c = _check(scene, angles, cells)
@@ -193,16 +242,30 @@ def multiplication_of(scene: Scene, angles: int | None = None, cells: int | None
 
 
 def critical(scene: Scene, key: str, angles: int | None = None, cells: int | None = None,
-             rtol: float = 1e-7) -> dict:
+             rtol: float = 1e-7, extrapolate: bool = False) -> dict:
     """The value of the scene key ``SECTION.KEY`` at which k = 1 (every other value as in
-    the scene).  The bracket is searched by factors of 2 from the scene's value."""
+    the scene).  The bracket is searched by factors of 2 from the scene's value.
+
+    ``extrapolate`` (the thickness of a 2-D slab whose theta_M is a rational multiple of pi):
+    N and 2N angles, extrapolated to N -> infinity (Richardson, order 2; the second search is
+    bracketed within 0.1 % of the first); ``extrapolation_error`` is the correction's size."""
     t0 = time.perf_counter()
     n, c = _check(scene, angles, cells)
     if key == "geometry.height" and is_slab(scene):
         ang = _angular(scene, n)
         Hc, ktol = critical_thickness(ang, scene.mean_free_path, c, rtol)
-        return {"key": key, "critical_value": Hc, "k_tolerance": ktol, "angles": n,
-                "wall_seconds": round(time.perf_counter() - t0, 4)}
+        out = {"key": key, "critical_value": Hc, "k_tolerance": ktol, "angles": n}
+        if extrapolate:
+            if scene.geometry.dim != 2 or aligned_angles(scene, 2 * n) != 2 * n:
+                raise SceneError("--extrapolate: for 2-D slabs whose theta_max is a rational multiple of pi only")
+            ang2 = _angular(scene, 2 * n)
+            try:
+                H2, ktol = critical_thickness(ang2, scene.mean_free_path, c, rtol, bracket=(Hc * 0.999, Hc * 1.001))
+            except ValueError:   # the bracket did not hold a root: search afresh
+                H2, ktol = critical_thickness(ang2, scene.mean_free_path, c, rtol)
+            out |= {"critical_value": H2 + (H2 - Hc) / 3, "extrapolation_error": abs(H2 - Hc) / 3,
+                    "k_tolerance": ktol, "angles": 2 * n}
+        return out | {"wall_seconds": round(time.perf_counter() - t0, 4)}
     data = scene.to_dict()
     sec, _, name = key.partition(".")
     if sec not in data or name not in data[sec]:

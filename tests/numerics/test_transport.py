@@ -211,3 +211,20 @@ def test_relaxation_length():
     from chainsplit.numerics.transport.solve import angular_grid
     assert relaxation_length(angular_grid(slab(), 64))[1] == 4
     assert relaxation_length(angular_grid(slab(dim=3, splitting={"law": "symmetric-uniform-angle"}), 32))[1] == 2
+
+
+def test_aligned_angles_and_extrapolation():
+    # theta_M on a cell face: 60deg needs N a multiple of 12, 20deg of 36; 0.5 rad cannot be
+    # aligned.  On aligned grids the error falls as N^-2, so N and 2N extrapolate: the result
+    # at 120/240 is checked against 960/1920 extrapolated (measured 3e-7 apart; 2e-6 allowed)
+    from chainsplit.numerics.transport.solve import aligned_angles
+    assert aligned_angles(load("confined"), 256) == 264
+    assert aligned_angles(load("confined", ["splitting.theta_max=20deg"]), 256) == 288
+    assert aligned_angles(load("confined", ["splitting.theta_max=0.5"]), 256) == 256
+    s = load("confined", ["geometry.height=53.68"])
+    r = transport(s, angles=120, extrapolate=True)
+    fine = transport(s, angles=960, cells=40, extrapolate=True)
+    assert abs(r.stress_ratio_mid() - fine.stress_ratio_mid()) < 2e-6
+    assert r.extrapolation_error > abs(r.stress_ratio_mid() - fine.stress_ratio_mid())
+    with pytest.raises(SceneError, match="--extrapolate"):
+        transport(load("confined", ["splitting.theta_max=0.5"]), extrapolate=True)
