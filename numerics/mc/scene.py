@@ -221,8 +221,6 @@ def validate(s: Scene) -> None:
         _fail("tallies.field_cells", t.field_cells, "[nx, nz], integers in [1, 2000]")
     if t.order_check and m.kind != "frozen":
         _fail("tallies.order_check", True, "only for a frozen medium")
-    if t.fields and g.dim != 2:
-        _fail("tallies.fields", True, "only in 2-D in this version")
 
 
 def from_dict(data: dict, name: str = "scene") -> Scene:

@@ -109,12 +109,16 @@ class ChunkTally:
         self._vec("dropped", sid, fn)
 
     def track(self, sid, pos, dirs, f, ell, rng):
-        """Track-length estimator on the field grid (2-D): the whole flight is scored at
-        one uniformly drawn point of it, which is unbiased for every cell."""
+        """Track-length estimator on the field grid (cells in x and z; in 3-D each cell spans
+        the whole y range): the whole flight is scored at one uniformly drawn point of it,
+        which is unbiased for every cell."""
         u = rng.random(sid.size)
         p = pos + (u * ell)[:, None] * dirs
         w, h = self.box.half_width, self.box.height
-        ix = np.clip(((p[:, 0] + w) / (2 * w) * self.nx).astype(np.intp), 0, self.nx - 1)
+        x = p[:, 0]
+        if self.box.periodic:   # a flight across the seam is scored where it really is
+            x = (x + w) % (2 * w) - w
+        ix = np.clip(((x + w) / (2 * w) * self.nx).astype(np.intp), 0, self.nx - 1)
         iz = np.clip((p[:, -1] / h * self.nz).astype(np.intp), 0, self.nz - 1)
         cell = iz * self.nx + ix
         nx_, nz_ = dirs[:, 0], dirs[:, -1]
@@ -338,11 +342,12 @@ def bottom_integral(result: dict) -> Estimate:
 
 def field(result: dict, scene: Scene, name: str) -> Estimate:
     """A field tally (one of :data:`FIELDS`) per cell, shape (nz, nx): mean and standard
-    error over samples, per unit area (2-D) of the cell."""
+    error over samples, per unit area (2-D) or volume (3-D: the cells span the y range)."""
     if name not in FIELDS:
         raise ValueError(f"field must be one of {FIELDS}, got {name!r}")
     nx, nz = scene.tallies.field_cells
-    V = (scene.geometry.width / nx) * (scene.geometry.height / nz)
+    V = (scene.geometry.width / nx) * (scene.geometry.height / nz) * (scene.geometry.width if scene.geometry.dim == 3
+                                                                       else 1.0)
     n = int(result["n"])
     k = FIELDS.index(name)
     m = result["fields_sum"].reshape(6, nz, nx)[k] / n

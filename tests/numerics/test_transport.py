@@ -17,7 +17,7 @@ def slab(dim=2, **sections):
             "source": {"kind": "uniform"}, "medium": {"kind": "annealed", "defect_density": 0.028},
             "splitting": {"law": "independent-angles", "theta_max": "60deg"},
             "effects": {"merging": False, "small_forces": "none", "cutoff": 0.0, "branching": "sample"},
-            "tallies": {"fields": dim == 2, "field_cells": [1, 10], "bottom_bins": 10}}
+            "tallies": {"fields": True, "field_cells": [1, 10], "bottom_bins": 10}}
     for k, v in sections.items():
         base.setdefault(k, {}).update(v)
     return from_dict(base, "slab")
@@ -112,11 +112,23 @@ def test_confined_layer_against_monte_carlo_2d():
 
 
 def test_confined_layer_against_monte_carlo_3d():
+    # the same comparisons in 3-D (sigma_xx: the Monte Carlo's n_x^2, the slab's azimuthal
+    # mean (1 - mu^2)/2; equal by the layer's symmetry about the vertical)
     s = slab(dim=3, splitting={"law": "symmetric-uniform-angle", "theta_max": "45deg"}, geometry={"height": 30.0})
     exact = transport(s, angles=32)
-    r = run(s, 65536, seed=77)
-    for wall in ("top", "bottom"):
-        f = r.wall_force(wall, per_sample=True)[:, -1]
+    edges = np.linspace(0, 30.0, 11)
+    ex_ratio = exact.slab_average("sigma_xx", edges) / exact.slab_average("sigma_zz", edges)
+    ratios, forces = [], {"top": [], "bottom": []}
+    for b in range(8):
+        r = run(s, 16384, seed=700 + b)
+        ratios.append(r.field("sigma_xx").mean[:, 0] / r.field("sigma_zz").mean[:, 0])
+        for wall in forces:
+            forces[wall].append(r.wall_force(wall, per_sample=True)[:, -1])
+    ratios = np.array(ratios)
+    z = (ratios.mean(0) - ex_ratio) / (ratios.std(0, ddof=1) / math.sqrt(8))
+    assert np.all(np.abs(z) < 4), z
+    for wall, parts in forces.items():
+        f = np.concatenate(parts)
         zs = (f.mean() - exact.wall_forces[wall][-1]) / (f.std(ddof=1) / math.sqrt(f.size))
         assert abs(zs) < 4, (wall, zs)
 
