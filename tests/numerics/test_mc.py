@@ -40,8 +40,7 @@ def frozen(h=60.0, **effects):
     ({"source": {"kind": "uniform", "spacing": 5000.0}}, "source.spacing"),
     ({"effects": {"small_forces": "roulette"}}, "effects.small_forces"),
     ({"geometry": {"sides": "periodic"}}, "geometry.sides"),
-    ({"geometry": {"dim": 3}, "medium": {"kind": "annealed"}, "effects": {"merging": False},
-      "tallies": {"fields": True}}, "tallies.fields"),
+    ({"tallies": {"fields": True, "field_cells": [0, 5]}}, "tallies.field_cells"),
 ])
 def test_scene_errors(data, word):
     with pytest.raises(SceneError, match=word.replace(".", r"\.")):
