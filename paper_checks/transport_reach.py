@@ -16,7 +16,8 @@ modes relax.  For each law and theta_M this check measures, with the determinist
 * the decay length of the slowest non-hydrodynamic mode of the infinite medium
   (``transport.relaxation_length``) against H_c: the width of the window.
 
-Not measured yet: the critical side of a square box, and the P1 prediction of H_c itself.
+The critical side of a square box (2-D, absorbing walls) is measured at 60deg.  The P1
+closure's own critical thickness does not exist (see the conclusion in the check).
 """
 from __future__ import annotations
 
@@ -103,9 +104,26 @@ def run(ctx: Context) -> list[Check]:
                       f"non-hydrodynamic decay length {L:.2f} lambda (H_c / it = {hc / L:.1f}), exact ratio at "
                       f"0.97 H_c {r[-1]:.4f} against P1 {k0:.4f}, reach {reach:.2f}"
                       for law, dim, th, hc, ahc, k0, _, r, reach, _below, L, _z in rows)
-    sq = next(r for r in rows if (r[0], r[1], r[2]) == (SQUARE[0], 2, SQUARE[1]))
+    # the critical side of a square box: the 2-D cases at 60deg in the full run (at 30deg the
+    # box is some 60 lambda wide, minutes a case), one in the quick one
     lam2 = slab(SQUARE[0], 2, SQUARE[1]).mean_free_path
-    Lc = square_critical_side(SQUARE[0], SQUARE[1], sq[3] * lam2)
+    hc2 = {(r[0], r[2]): r[3] for r in rows if r[1] == 2}
+    squares = {key: square_critical_side(key[0], key[1], hc * lam2) / lam2 for key, hc in hc2.items()
+               if key == SQUARE or (not ctx.quick and key[1] == SQUARE[1])}
+    fig, ax = p.subplots(figsize=(6.5, 4.3))
+    for law in dict.fromkeys(r[0] for r in rows):
+        for dim in (2, 3):
+            pts = [(float(r[2].rstrip("deg")), r[4]) for r in rows if r[0] == law and r[1] == dim]
+            if pts:
+                ax.plot(*zip(*pts), "o-" if dim == 2 else "s--", label=f"{law}, D = {dim}")
+    ax.set_xlabel("theta_M (degrees)")
+    ax.set_ylabel("alpha H_c / lambda")
+    ax.set_title("Critical thickness of a confined slab, scaled by the growth alpha = a0 - 1", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    path_hc = ctx.out / "transport_reach_hc.png"
+    fig.savefig(path_hc, dpi=150)
+    p.close(fig)
     best = max(rows, key=lambda r: r[8])
     worst = min(rows, key=lambda r: r[8])
     below = all(r[9] for r in rows)
@@ -120,8 +138,10 @@ def run(ctx: Context) -> list[Check]:
                   f"the window exists in the sense that H_c is {min(r[3] / r[10] for r in rows):.1f} to "
                   f"{max(r[3] / r[10] for r in rows):.1f} times the slowest non-hydrodynamic decay length, "
                   "but within it the exact ratio approaches P1's only partly. "
-                  f"A square box ({SQUARE[0]}, {SQUARE[1]}, D = 2) is critical at side {Lc / lam2:.2f} lambda, "
-                  f"against {sq[3]:.2f} lambda for the slab. The P1 closure itself has no critical size: with "
+                  "Square boxes with absorbing walls (D = 2) are critical at side "
+                  + ", ".join(f"{v:.2f} lambda ({law}, {th}; {v / hc2[(law, th)]:.2f} H_c)"
+                              for (law, th), v in squares.items())
+                  + ". The P1 closure itself has no critical size: with "
                   "a1 = 1 its first moment is force balance with no removal term, div sigma = 0, and the "
                   "growth lambda div J = alpha p is absorbed into the constitutive law (p eliminated), leaving "
                   "Navier's equations, which have a steady solution at every size; the critical thickness is "
@@ -130,5 +150,5 @@ def run(ctx: Context) -> list[Check]:
                   "stress ratio reaches the closure's value in layers thick against lambda but below H_c",
                   "P1's confined ratio", f"reach {worst[8]:.2f} to {best[8]:.2f}", "", "MEASURED",
                   "share of P1's excess over 1/(D-1) reached by the exact ratio at 0.97 H_c",
-                  conclusion + " " + table, figures=[path], extra={"rows": [r[:7] + (list(r[7]), r[8]) for r in rows]})]
+                  conclusion + " " + table, figures=[path, path_hc], extra={"rows": [r[:7] + (list(r[7]), r[8]) for r in rows]})]
 

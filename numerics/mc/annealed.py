@@ -207,7 +207,11 @@ def _transport(rng, st, stack, starts, src, pool, walk, scores):  # pragma: no c
                 _put3(flights, nf, FL_DIR, nx, ny, nz)
                 nf += 1
             if not inside:
-                score_exit(walls[k], row, wall, x + ell * nx, y + ell * ny, nx, ny, nz, f, w, planar)
+                xe, ye = x + ell * nx, y + ell * ny
+                if periodic:   # the exit is binned where it really is, across the seam
+                    xe = (xe + w) % (2 * w) - w
+                    ye = (ye + w) % (2 * w) - w
+                score_exit(walls[k], row, wall, xe, ye, nx, ny, nz, f, w, planar)
                 break
             x, y, z = xe, ye, ze
             if periodic:

@@ -83,7 +83,10 @@ class BoxSolution:
     fields : dict
         :data:`FIELDS` per cell (nz, nx), uncollided beams included.
     bottom : array (nx,)
-        Vertical stress on the bottom per unit length (the profile G(x)).
+        Vertical stress on the bottom per unit length (the profile G(x)), per column.
+    hits : list of (x, force)
+        Where the uncollided beams reach the bottom, and their vertical force (included in
+        ``bottom`` in their column; kept apart so that other binnings place them exactly).
     walls : dict
         Force vector (x, z) absorbed at each wall ('top', 'bottom', 'left', 'right').
     ledger_residual, k, iterations, wall_seconds, min_flux
@@ -93,6 +96,7 @@ class BoxSolution:
     z: np.ndarray
     fields: dict
     bottom: np.ndarray
+    hits: list
     walls: dict
     ledger_residual: float
     k: float
@@ -204,6 +208,7 @@ def solve_box(scene, ang: AngularGrid, cell: float, tol: float = 1e-10) -> BoxSo
     q = np.zeros(bx.shape)
     walls = {name: np.zeros(2) for name in ("top", "bottom", "left", "right")}
     bottom = np.zeros(nx)
+    hits = []
     unc = {name: np.zeros((nz, nx)) for name in FIELDS}
     applied = np.zeros(2)
     n = ang.mu.size
@@ -218,6 +223,7 @@ def solve_box(scene, ang: AngularGrid, cell: float, tol: float = 1e-10) -> BoxSo
         walls[wall] += fe * np.array([sx, sz])
         if wall == "bottom":
             bottom[min(max(int((xe + w) / bx.dx), 0), nx - 1)] += fe * abs(sz) / bx.dx
+            hits.append((xe, fe * abs(sz)))
     b = bx.sweep(q)[0].ravel()
     its = [0]
     x, info = gmres(bx.operator(), b, x0=b, rtol=tol, atol=0.0, restart=30, maxiter=100,
@@ -243,7 +249,8 @@ def solve_box(scene, ang: AngularGrid, cell: float, tol: float = 1e-10) -> BoxSo
     ledger = float(np.linalg.norm(applied - total) / np.linalg.norm(applied))
     xs = -w + (np.arange(nx) + 0.5) * bx.dx
     zs = (np.arange(nz) + 0.5) * bx.dz
-    return BoxSolution(xs, zs, fields, bottom, walls, ledger, k, its[0], time.perf_counter() - t0, float(psi.min()))
+    return BoxSolution(xs, zs, fields, bottom, hits, walls, ledger, k, its[0], time.perf_counter() - t0,
+                       float(psi.min()))
 
 
 def box_multiplication(bx: _Box, tol: float = 1e-6) -> float:

@@ -85,6 +85,8 @@ class SlabSolution:
         Cell centres.
     sigma_zz, sigma_xx : arrays (nz,)
         Cell-averaged stresses, uncollided load included.
+    p, J_z : arrays (nz,)
+        The paper's p = int psi / D and J_z = int psi n_z / D, uncollided load included.
     walls : dict
         Force vector (x, z) absorbed at the top and at the bottom.
     applied : float
@@ -107,6 +109,8 @@ class SlabSolution:
     iterations: int
     wall_seconds: float
     psi: np.ndarray = field(repr=False, default=None)
+    p: np.ndarray = field(repr=False, default=None)
+    J_z: np.ndarray = field(repr=False, default=None)
 
     def stress_ratio_mid(self) -> float:
         """sigma_xx / sigma_zz averaged over the middle fifth of the depth."""
@@ -224,8 +228,10 @@ def solve_slab(ang: AngularGrid, height: float, cells: int = 200, lam: float = 1
                        np.sum((a.weight * a.mu * ob * a.mu)[down]) + unc[-1]])
     ledger = abs(force - top[1] - bottom[1]) / force
     z = (sl.edges[1:] + sl.edges[:-1]) / 2
+    p = (pa @ a.weight + unc_mean) / a.dim
+    jz = (pa @ (a.weight * a.mu) + unc_mean) / a.dim
     return SlabSolution(z, szz, sxx, {"top": top, "bottom": bottom}, force, float(ledger), k, its[0],
-                        time.perf_counter() - t0, psi=pa)
+                        time.perf_counter() - t0, psi=pa, p=p, J_z=jz)
 
 
 def critical_thickness(ang: AngularGrid, lam: float = 1.0, cells_per_lambda: int = 50, rtol: float = 1e-7,

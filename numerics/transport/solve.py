@@ -123,6 +123,7 @@ class TransportResult:
     wall_seconds: float
     x: np.ndarray | None = None           # box: cell centres across
     extrapolation_error: float | None = None  # with extrapolate: the correction's size (mid ratio)
+    bottom_hits: list | None = None       # box: (x, vertical force) where uncollided beams reach the bottom
     bottom_profile: np.ndarray | None = None   # box: G(x), vertical stress on the bottom per length
 
     @property
@@ -153,7 +154,12 @@ class TransportResult:
         d = self.x[1] - self.x[0]
         lo, hi = self.x - d / 2, self.x + d / 2
         over = np.clip(np.minimum(hi[None, :], edges[1:, None]) - np.maximum(lo[None, :], edges[:-1, None]), 0, None)
-        return over @ self.bottom_profile / np.diff(edges)
+        collided = self.bottom_profile.copy()
+        out = np.zeros(edges.size - 1)
+        for x, f in self.bottom_hits or []:   # a beam's hit is a point: into the bin that holds it
+            collided[min(max(int((x - lo[0]) / d), 0), self.x.size - 1)] -= f / d
+            out[min(max(np.searchsorted(edges, x, side="right") - 1, 0), out.size - 1)] += f
+        return (out + over @ collided) / np.diff(edges)
 
     def cell_average(self, name: str, x_edges: np.ndarray, z_edges: np.ndarray) -> np.ndarray:
         """A box field averaged over the cells of another grid (by area of overlap), shape
@@ -200,7 +206,8 @@ def transport(scene: Scene, angles: int | None = None, cells: int | None = None,
     if not is_slab(scene):
         b = solve_box(scene, ang, scene.mean_free_path / c, tol=min(tol * 100, 1e-10))
         return TransportResult(scene, b.z, b.fields, b.walls, b.ledger_residual, b.k, n, b.z.size * b.x.size,
-                               b.iterations, time.perf_counter() - t0, x=b.x, bottom_profile=b.bottom)
+                               b.iterations, time.perf_counter() - t0, x=b.x, bottom_profile=b.bottom,
+                               bottom_hits=b.hits)
     area = g.width ** (g.dim - 1)   # the top's width (2-D) or area (3-D)
     F = scene.source.force
     sol = solve_slab(ang, g.height, _cells(scene, c), scene.mean_free_path, force=1.0, tol=tol)
@@ -210,7 +217,8 @@ def transport(scene: Scene, angles: int | None = None, cells: int | None = None,
         walls = {name: np.array([v[0], 0.0, v[1]]) for name, v in walls.items()}
     # a generic kernel need not balance forces (its first moment is not 1): no ledger then
     ledger = sol.ledger_residual if scene.kernel.kind == "law" else None
-    return TransportResult(scene, sol.z, {"sigma_zz": scale * sol.sigma_zz, "sigma_xx": scale * sol.sigma_xx}, walls,
+    fields = {"sigma_zz": sol.sigma_zz, "sigma_xx": sol.sigma_xx, "p": sol.p, "J_z": sol.J_z}
+    return TransportResult(scene, sol.z, {k: scale * v for k, v in fields.items()}, walls,
                            ledger, sol.k, n, sol.z.size, sol.iterations, time.perf_counter() - t0)
 
 

@@ -106,6 +106,10 @@ def test_confined_layer_against_monte_carlo_2d():
     ratios = np.array(ratios)
     z = (ratios.mean(0) - ex_ratio) / (ratios.std(0, ddof=1) / math.sqrt(8))
     assert np.all(np.abs(z) < 4), z
+    for name in ("p", "J_z", "sigma_zz"):   # the last batch's fields, slab by slab
+        m = r.field(name)
+        zf = (m.mean[:, 0] - exact.slab_average(name, edges)) / m.error[:, 0]
+        assert np.all(np.abs(zf) < 4), (name, zf)
     bot = np.concatenate(bottoms)
     zb = (bot.mean() - exact.wall_forces["bottom"][-1]) / (bot.std(ddof=1) / math.sqrt(bot.size))
     assert abs(zb) < 4, zb
@@ -148,18 +152,32 @@ def test_cli_transport_and_critical_json(capsys):
     assert load("confined3d").geometry.dim == 3
 
 
-def test_box_against_monte_carlo():
-    # A 2-D box with absorbing walls and the paper's two chains at +-30deg: the bottom
-    # integral, the force on each wall and the bottom profile in 10 bins.  Rule: each
-    # |MC - exact| < 4 sqrt(se^2 + delta^2), with delta the solver's discretization error,
-    # estimated as the change from 64 to 128 angles (measured on the shipped 'annealed'
-    # scene: about 1e-4 on the bottom integral).
-    s = from_dict({"geometry": {"width": 100.0, "height": 60.0},
+@pytest.mark.parametrize("sides", ["absorbing", "periodic"])
+def test_box_against_monte_carlo(sides):
+    # A 2-D box with absorbing walls (or periodic sides) and the paper's two chains at
+    # +-30deg: the bottom integral, the force on each wall and the bottom profile in 10
+    # bins.  Rule: each |MC - exact| < 4 sqrt(se^2 + delta^2), with delta the solver's
+    # discretization error, estimated as the larger change from halving the angles or the
+    # cells (measured on the shipped 'annealed' scene: about 1e-4 on the bottom integral;
+    # the profile near the beams' exits needs finer cells than the integrals do).
+    s = from_dict({"geometry": {"width": 100.0, "height": 60.0, "sides": sides},
                    "medium": {"kind": "annealed", "defect_density": 0.028},
                    "splitting": {"law": "independent-angles", "theta_max": "30deg"},
                    "effects": {"merging": False, "small_forces": "none", "cutoff": 0.0, "branching": "sample"},
                    "tallies": {"bottom_bins": 10}}, "box")
-    fine, coarse = transport(s, angles=128, cells=8), transport(s, angles=64, cells=8)
+    fine = transport(s, angles=128, cells=8)
+    half_a, half_c = transport(s, angles=64, cells=8), transport(s, angles=128, cells=4)
+
+    class Coarse:   # the coarser of the two, quantity by quantity
+        wall_forces = {w: np.where(np.abs(half_a.wall_forces[w] - fine.wall_forces[w])
+                                   > np.abs(half_c.wall_forces[w] - fine.wall_forces[w]),
+                                   half_a.wall_forces[w], half_c.wall_forces[w]) for w in fine.wall_forces}
+
+        @staticmethod
+        def bottom_binned(edges):
+            a, c, f = half_a.bottom_binned(edges), half_c.bottom_binned(edges), fine.bottom_binned(edges)
+            return np.where(np.abs(a - f) > np.abs(c - f), a, c)
+    coarse = Coarse
     assert fine.ledger_residual < 1e-9 and fine.k < 1
     r = run(s, 65536, seed=41)
 
@@ -168,7 +186,7 @@ def test_box_against_monte_carlo():
 
     bi = r.bottom_integral()
     assert close(bi.mean, bi.error, fine.wall_forces["bottom"][-1], coarse.wall_forces["bottom"][-1])
-    for wall in ("top", "left", "right"):
+    for wall in ("top", "left", "right") if sides == "absorbing" else ("top",):
         f = r.wall_force(wall)
         for c in (0, 1):
             assert close(f.mean[c], f.error[c], fine.wall_forces[wall][c], coarse.wall_forces[wall][c]), (wall, c)
