@@ -2,11 +2,13 @@
 
 The scattering kernel is rotation invariant, so it is represented by its angular moments:
 in 2-D the Fourier coefficients ``c_m = int K(d) cos(m d) dd`` of the kernel per unit angle,
-in 3-D the Legendre coefficients ``f_l = int K P_l(n.n') dn``.  For a split law both come
-from the polar density k(gamma) of the law's single-child kernel (``child_kernel.py``):
-``c_m = int_0^theta_M k cos(m gamma) dgamma`` and ``f_l = int_0^theta_M k P_l(cos gamma) dgamma``.
-So c_0 = f_0 = a0 and c_1 = f_1 = a1, which force balance makes exactly 1: it is set to 1,
-so the grid conserves the force vector exactly.  The truncated expansions are integrated
+in 3-D the Legendre coefficients ``f_l = int K P_l(n.n') dn``; for a split law they come
+from the polar density k(gamma) of the law's single-child kernel (``child_kernel.py``),
+``f_l = int_0^theta_M k P_l(cos gamma) dgamma``, so f_0 = a0 and f_1 = a1, which force
+balance makes exactly 1: it is set to 1, so the grid conserves the force exactly.  In 2-D a
+split law's kernel jumps at |d| = theta_M, where a Fourier series converges slowly, so
+``cell_grid`` integrates it over pairs of angular cells instead (second order), with the
+same exact first moment.  The truncated expansions are integrated
 exactly by the angular grids (uniform angles in 2-D, Gauss-Legendre on each half of
 [-1, 1] in 3-D), which is what makes the discrete first moment exact.
 
@@ -20,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import eval_legendre
 
-__all__ = ["AngularGrid", "grid", "law_moments"]
+__all__ = ["AngularGrid", "beam", "cell_grid", "grid", "isotropic_moments", "law_moments"]
 
 
 @dataclass(frozen=True)
@@ -164,17 +166,16 @@ def _balance(S, cos, d, a0):
     return S * (A + B * cos)
 
 
-def law_moments(law, theta_max, dim: int, count: int, nodes: int = 2048) -> np.ndarray:
-    """The first ``count`` angular moments of ``law``'s single-child kernel at
-    ``theta_max`` (Fourier in 2-D, Legendre in 3-D), with the first moment set to its
-    exact value 1 (force balance)."""
-    kern = law.kernel(theta_max, dim)
+def law_moments(law, theta_max, count: int, nodes: int = 2048) -> np.ndarray:
+    """The first ``count`` Legendre moments f_l of ``law``'s single-child kernel at
+    ``theta_max`` in 3-D, with f_1 set to its exact value 1 (force balance).  (In 2-D the
+    solver integrates the kernel over angular cells instead: ``cell_grid``.)"""
+    kern = law.kernel(theta_max, 3)
     thm = float(kern.theta_max)
     x, w = np.polynomial.legendre.leggauss(nodes)
     g = (x + 1) / 2 * thm
     kw = kern.polar(g) * w * thm / 2
-    m = np.arange(count)
-    basis = np.cos(m[:, None] * g) if dim == 2 else np.array([eval_legendre(l, np.cos(g)) for l in m])
+    basis = np.array([eval_legendre(l, np.cos(g)) for l in range(count)])
     out = basis @ kw
     if count > 1:
         out[1] = 1.0

@@ -112,12 +112,6 @@ class SlabSolution:
     p: np.ndarray = field(repr=False, default=None)
     J_z: np.ndarray = field(repr=False, default=None)
 
-    def stress_ratio_mid(self) -> float:
-        """sigma_xx / sigma_zz averaged over the middle fifth of the depth."""
-        H = self.z[-1] + (self.z[-1] - self.z[-2]) / 2
-        mid = np.abs(self.z - H / 2) <= H / 10
-        return float(np.mean(self.sigma_xx[mid]) / np.mean(self.sigma_zz[mid]))
-
 
 class _Slab:
     """The discretized operator of one slab: sweeps, scattering, sources."""

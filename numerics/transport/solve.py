@@ -95,7 +95,7 @@ def _angular(scene: Scene, n: int):
         return grid(dim, n, isotropic_moments(scene.kernel.c, count))
     if dim == 2:   # second order in the angular cell (the Fourier series of a kernel with a jump is not)
         return cell_grid(scene.law, scene.splitting.theta_max, n)
-    return grid(dim, n, law_moments(scene.law, scene.splitting.theta_max, dim, count))
+    return grid(dim, n, law_moments(scene.law, scene.splitting.theta_max, count))
 
 
 def _cells(scene: Scene, per_lambda: int) -> int:
