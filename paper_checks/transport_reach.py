@@ -16,7 +16,8 @@ modes relax.  For each law and theta_M this check measures, with the determinist
 * the decay length of the slowest non-hydrodynamic mode of the infinite medium
   (``transport.relaxation_length``) against H_c: the width of the window.
 
-The critical side of a square box (2-D, absorbing walls) is measured at 60deg.  The P1
+The critical side of a square box (2-D, absorbing walls) is measured for every 2-D case
+(3-D boxes are not solved).  The P1
 closure's own critical thickness does not exist (see the conclusion in the check).
 """
 from __future__ import annotations
@@ -104,12 +105,12 @@ def run(ctx: Context) -> list[Check]:
                       f"non-hydrodynamic decay length {L:.2f} lambda (H_c / it = {hc / L:.1f}), exact ratio at "
                       f"0.97 H_c {r[-1]:.4f} against P1 {k0:.4f}, reach {reach:.2f}"
                       for law, dim, th, hc, ahc, k0, _, r, reach, _below, L, _z in rows)
-    # the critical side of a square box: the 2-D cases at 60deg in the full run (at 30deg the
-    # box is some 60 lambda wide, minutes a case), one in the quick one
+    # the critical side of a square box: every 2-D case in the full run (at 30deg the box is
+    # some 60 lambda wide: about two minutes a case), one in the quick one
     lam2 = slab(SQUARE[0], 2, SQUARE[1]).mean_free_path
     hc2 = {(r[0], r[2]): r[3] for r in rows if r[1] == 2}
     squares = {key: square_critical_side(key[0], key[1], hc * lam2) / lam2 for key, hc in hc2.items()
-               if key == SQUARE or (not ctx.quick and key[1] == SQUARE[1])}
+               if key == SQUARE or not ctx.quick}
     fig, ax = p.subplots(figsize=(6.5, 4.3))
     for law in dict.fromkeys(r[0] for r in rows):
         for dim in (2, 3):

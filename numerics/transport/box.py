@@ -113,27 +113,33 @@ class _Box:
         self.sig, self.periodic = 1.0 / lam, periodic
         self.mx, self.mz = ang.nx, ang.mu
         self.n = ang.mu.size
-        self.ST = np.ascontiguousarray((ang.scatter * ang.weight[None, :]).T)
+        # sigma S W, applied as psi @ ST direction by direction
+        self.ST = np.ascontiguousarray(self.sig * (ang.scatter * ang.weight[None, :]).T)
         self.shape = (nz, nx, self.n)
+        # work arrays of the Krylov applications (a box's flux is tens of MB: allocating
+        # two per application cost as much as the sweep)
+        self._q = np.empty(self.shape)
+        self._psi = np.empty(self.shape)
 
-    def sweep(self, q):
-        psi = np.empty(self.shape)
+    def sweep(self, q, out=None):
+        psi = np.empty(self.shape) if out is None else out
         ot, ob = np.zeros((self.nx, self.n)), np.zeros((self.nx, self.n))
         ol, orr = np.zeros((self.nz, self.n)), np.zeros((self.nz, self.n))
         _sweep_box(self.mx, self.mz, self.sig, self.dx, self.dz, np.ascontiguousarray(q), self.periodic, psi,
                    ot, ob, ol, orr)
         return psi, ot, ob, ol, orr
 
-    def scatter(self, psi):
-        return self.sig * (psi.reshape(-1, self.n) @ self.ST).reshape(self.shape)
+    def scatter(self, psi, out=None):
+        res = np.matmul(psi.reshape(-1, self.n), self.ST, out=None if out is None else out.reshape(-1, self.n))
+        return res.reshape(self.shape)
 
     def operator(self, generation=False):
         size = int(np.prod(self.shape))
 
         def apply(x):
             psi = np.asarray(x).reshape(self.shape)
-            t = self.sweep(self.scatter(psi))[0].ravel()
-            return t if generation else psi.ravel() - t
+            t = self.sweep(self.scatter(psi, self._q), self._psi)[0].ravel()
+            return t.copy() if generation else psi.ravel() - t
         return LinearOperator((size, size), matvec=apply, dtype=float)
 
     def trace(self, x0: float, phi0: float, f: float):
@@ -253,9 +259,9 @@ def solve_box(scene, ang: AngularGrid, cell: float, tol: float = 1e-10) -> BoxSo
                        float(psi.min()))
 
 
-def box_multiplication(bx: _Box, tol: float = 1e-6) -> float:
-    """The generation eigenvalue k (Arnoldi to a relative tolerance ``tol``: 1e-6 is far
+def box_multiplication(bx: _Box, tol: float = 1e-5) -> float:
+    """The generation eigenvalue k (Arnoldi to a relative tolerance ``tol``: 1e-5 is far
     below the grid's own error of k, about 1e-4)."""
-    val = eigs(bx.operator(generation=True), k=1, which="LM", ncv=30, tol=tol, maxiter=3000,
+    val = eigs(bx.operator(generation=True), k=1, which="LM", ncv=12, tol=tol, maxiter=3000,
                v0=np.ones(int(np.prod(bx.shape))), return_eigenvectors=False)
     return float(val[0].real)

@@ -204,7 +204,7 @@ def transport(scene: Scene, angles: int | None = None, cells: int | None = None,
     g = scene.geometry
     ang = _angular(scene, n)
     if not is_slab(scene):
-        b = solve_box(scene, ang, scene.mean_free_path / c, tol=min(tol * 100, 1e-10))
+        b = solve_box(scene, ang, scene.mean_free_path / c, tol=min(tol * 10, 1e-11))
         return TransportResult(scene, b.z, b.fields, b.walls, b.ledger_residual, b.k, n, b.z.size * b.x.size,
                                b.iterations, time.perf_counter() - t0, x=b.x, bottom_profile=b.bottom,
                                bottom_hits=b.hits)
