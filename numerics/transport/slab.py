@@ -143,19 +143,23 @@ class _Slab:
         half = self.nz * self.n
         return x[:half].reshape(self.nz, self.n), x[half:].reshape(self.nz, self.n)
 
-    def first_collision(self, F: float):
-        """Source moments of the first collisions of a vertical load F: sigma F
-        e^(-sigma z) S(n, e_z), its mean and slope moment over each cell exactly."""
+    def attenuation(self):
+        """The mean of e^(-sigma z) over each cell and its slope moment (3/2) int xi
+        e^(-sigma z), exactly (series where the cell is optically thin)."""
         u = self.sig * self.h / 2
-        zc = (self.edges[1:] + self.edges[:-1]) / 2
-        e = np.exp(-self.sig * zc)
+        e = np.exp(-self.sig * (self.edges[1:] + self.edges[:-1]) / 2)
         small = u < 1e-3
         with np.errstate(invalid="ignore", divide="ignore"):
             mean = np.where(small, 1 + u * u / 6, np.sinh(u) / u)
             slope = np.where(small, -u / 3 - u ** 3 / 30, (np.sinh(u) - u * np.cosh(u)) / u ** 2)
-        qa = (self.sig * F * e * mean)[:, None] * self.ang.first[None, :]
-        qx = (3 * self.sig * F * e * slope)[:, None] * self.ang.first[None, :]
-        return qa, qx
+        return e * mean, 3 * e * slope
+
+    def first_collision(self, F: float):
+        """Source moments of the first collisions of a vertical load F: sigma F
+        e^(-sigma z) S(n, e_z), its mean and slope moment over each cell exactly."""
+        mean, slope = self.attenuation()
+        return ((self.sig * F * mean)[:, None] * self.ang.first[None, :],
+                (self.sig * F * slope)[:, None] * self.ang.first[None, :])
 
     def operator(self):
         """x -> x - T sigma S x (x: the flux moments stacked), T the sweep."""
@@ -212,8 +216,7 @@ def solve_slab(ang: AngularGrid, height: float, cells: int = 200, lam: float = 1
     pa, px, ot, ob = sl.sweep(sa + qa, sx + qx)
     a = ang
     unc = force * np.exp(-sl.sig * sl.edges)
-    unc_mean = force * np.exp(-sl.sig * (sl.edges[1:] + sl.edges[:-1]) / 2) * \
-        np.where(sl.sig * sl.h / 2 < 1e-3, 1.0, np.sinh(sl.sig * sl.h / 2) / np.maximum(sl.sig * sl.h / 2, 1e-300))
+    unc_mean = force * sl.attenuation()[0]   # the uncollided load's stress, cell by cell
     szz = pa @ (a.weight * a.mu ** 2) + unc_mean
     sxx = pa @ (a.weight * a.nx2)
     up, down = a.mu < 0, a.mu > 0
