@@ -116,7 +116,7 @@ def cmd_plot_nu(args) -> int:
 
 # simulate -------------------------------------------------------------------
 def cmd_simulate(args) -> int:
-    from chainsplit.numerics.mc.run import run
+    from chainsplit.numerics.mc.run import WorkerLost, run
     from chainsplit.numerics.mc.scene import SceneError, load
 
     try:
@@ -135,6 +135,11 @@ def cmd_simulate(args) -> int:
                   resume=args.resume, progress=not args.json)
     except ValueError as e:
         raise UsageError(str(e)) from None
+    except WorkerLost as e:
+        print(f"chainsplit simulate: {e}", file=sys.stderr)
+        return 1
+    for i, why in sorted((res.recomputed or {}).items()):
+        print(f"chainsplit simulate: --resume: chunk {i} was recomputed from its seed: {why}", file=sys.stderr)
     summary = json.loads((out / "run.json").read_text())
     if args.json:
         print(json.dumps(summary, indent=2))

@@ -5,15 +5,25 @@ frozen medium, ``annealed.UNIT`` = 4096 samples of an annealed one) draws from
 ``SeedSequence(seed, spawn_key=(j,))`` (bit generator SFC64); a chunk (the unit of
 work and of checkpoints) is a whole number of units, and chunk results are reduced in
 order.  So the same seed gives the same numbers bit for bit whatever the number of
-workers and the chunk size.  Each finished chunk is saved at once (``store.RunStore``),
-and ``resume`` runs only the chunks that are missing.
+workers and the chunk size.  Each finished chunk is saved at once with its checksum
+(``store.RunStore``), and ``resume`` runs only the chunks that are missing or damaged.
+
+A worker process that dies (killed, out of memory) breaks a ``ProcessPoolExecutor``; the
+chunks it had not finished are then resubmitted on a fresh pool, at most
+``POOL_RESTARTS`` times, and the result is the same as an uninterrupted run's (the
+randomness belongs to the chunk, not to the worker).  After that the run stops with a
+:class:`WorkerLost` error that says how many chunks are saved and that ``--resume``
+finishes it.
 """
 from __future__ import annotations
 
 import math
+import multiprocessing
+import os
 import sys
 import time
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,10 +35,16 @@ from . import tallies
 from .scene import Scene, from_dict
 from .store import RunStore
 
-__all__ = ["DEFAULT_CHUNK", "RunResult", "run"]
+__all__ = ["DEFAULT_CHUNK", "POOL_RESTARTS", "RunResult", "WorkerLost", "run"]
 
 #: samples per chunk (the unit of work and of checkpoints), by medium
 DEFAULT_CHUNK = {"annealed": 16384, "frozen": 4}
+#: how many times a broken process pool is replaced before the run gives up
+POOL_RESTARTS = 2
+
+
+class WorkerLost(RuntimeError):
+    """Worker processes kept dying; what was finished is saved and ``--resume`` goes on."""
 
 
 def engine(scene: Scene):
@@ -42,6 +58,7 @@ def engine(scene: Scene):
 
 def _chunk_task(scene_dict: dict, entropy: int, index: int, n: int, chunk: int) -> tuple[int, dict, float]:
     """Chunk ``index`` (samples index*chunk ...) in a worker process (top level, so it pickles)."""
+    _fault_in_worker(index)
     scene = from_dict(scene_dict, scene_dict.get("name", "scene"))
     eng = engine(scene)
     first = index * chunk // eng.UNIT
@@ -52,6 +69,21 @@ def _chunk_task(scene_dict: dict, entropy: int, index: int, n: int, chunk: int) 
     t0 = time.perf_counter()
     res = eng.simulate_chunk(scene, rngs, n)
     return index, res, time.perf_counter() - t0
+
+
+def _fault_in_worker(index: int) -> None:
+    """Fault injection for the reliability tests: ``CHAINSPLIT_FAULT_KILL_WORKER = "i"``
+    kills the worker process that starts chunk i (every time), ``"i,marker"`` only while
+    the file ``marker`` does not exist (so only once).  Never set in normal use."""
+    spec = os.environ.get("CHAINSPLIT_FAULT_KILL_WORKER")
+    if not spec or multiprocessing.parent_process() is None:   # only in a worker process
+        return
+    i, _, marker = spec.partition(",")
+    if int(i) == index and not (marker and os.path.exists(marker)):
+        if marker:
+            Path(marker).touch()
+        os._exit(70)
+
 
 
 @dataclass
@@ -69,14 +101,22 @@ class RunResult:
     data: dict
     wall_seconds: float
     cpu_seconds: float
+    #: chunks found on disk but recomputed on resume, with the reason ({index: why})
+    recomputed: dict | None = None
+    #: how many times a broken process pool was replaced
+    pool_restarts: int = 0
 
     def summary(self) -> dict:
         """The JSON record of the run (the CLI prints it with --json)."""
-        return {"scene": self.scene.to_dict(), "seed": self.seed, "samples": self.samples,
-                "chunk": self.chunk, "version": __version__,
-                "wall_seconds": round(self.wall_seconds, 4),
-                "engine_seconds": round(self.cpu_seconds, 4)} | tallies.summarize(self.data, self.samples,
-                                                                                   self.cpu_seconds)
+        out = {"scene": self.scene.to_dict(), "seed": self.seed, "samples": self.samples,
+               "chunk": self.chunk, "version": __version__,
+               "wall_seconds": round(self.wall_seconds, 4),
+               "engine_seconds": round(self.cpu_seconds, 4)}
+        if self.recomputed:
+            out["recomputed_chunks"] = {str(i): why for i, why in sorted(self.recomputed.items())}
+        if self.pool_restarts:
+            out["pool_restarts"] = self.pool_restarts
+        return out | tallies.summarize(self.data, self.samples, self.cpu_seconds)
 
     def profile(self) -> dict:
         """The bottom response G(x, h) per bin (see ``tallies.bottom_profile``)."""
@@ -174,24 +214,52 @@ def run(scene: Scene, samples: int, seed: int | None = None, workers: int = 1,
         if bar:
             bar.update(sizes[i])
 
+    restarts = 0
     if executor is None and workers == 1:
         for i in todo:
             finish(*_chunk_task(sdict, seed, i, sizes[i], chunk))
+    elif executor is not None:
+        # a user's executor (dask, ...) has its own policy for lost workers
+        futs = [executor.submit(_chunk_task, sdict, seed, i, sizes[i], chunk) for i in todo]
+        for fu in as_completed(futs):
+            finish(*fu.result())
     else:
-        own = executor is None
-        ex = executor or ProcessPoolExecutor(max_workers=workers)
-        try:
-            futs = [ex.submit(_chunk_task, sdict, seed, i, sizes[i], chunk) for i in todo]
-            for fu in as_completed(futs):
-                finish(*fu.result())
-        finally:
-            if own:
+        pending = list(todo)
+        while pending:
+            ex = ProcessPoolExecutor(max_workers=workers)
+            broken = False
+            try:
+                futs = [ex.submit(_chunk_task, sdict, seed, i, sizes[i], chunk) for i in pending]
+                for fu in as_completed(futs):
+                    try:
+                        got = fu.result()
+                    except BrokenProcessPool:
+                        broken = True   # harvest the chunks that did finish, then replace the pool
+                        continue
+                    finish(*got)
+            finally:
                 ex.shutdown(cancel_futures=True)
+            pending = [i for i in pending if i not in done]
+            if broken and pending:
+                if restarts == POOL_RESTARTS:
+                    if bar:
+                        bar.close()
+                    raise WorkerLost(_lost_message(restarts + 1, len(done), n_chunks, out))
+                restarts += 1
+                print(f"chainsplit: a worker process died; resubmitting the {len(pending)} unfinished chunk(s) "
+                      f"on a fresh pool (restart {restarts} of {POOL_RESTARTS})", file=sys.stderr)
     if bar:
         bar.close()
     wall = time.perf_counter() - t0
     data = tallies.combine([done[i][0] for i in range(n_chunks)])
-    result = RunResult(scene, seed, samples, chunk, data, wall, sum(done[i][1] for i in range(n_chunks)))
+    result = RunResult(scene, seed, samples, chunk, data, wall, sum(done[i][1] for i in range(n_chunks)),
+                       recomputed=dict(store.recomputed) if store else None, pool_restarts=restarts)
     if store:
         store.finish(data, result.summary())
     return result
+
+
+def _lost_message(deaths: int, saved: int, total: int, out) -> str:
+    where = (f"{saved} of {total} chunks are saved in {out}; run the same command with --resume to finish it"
+             if out else f"{saved} of {total} chunks were finished but not saved (no output folder)")
+    return f"worker processes died {deaths} times, so the run stopped: {where}"
