@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import mpmath as mp
 import sympy as sp
 
+from .validate import parse_expression
+
 _HALF_PI = sp.pi / 2
 
 
@@ -134,9 +136,9 @@ def _to_expr(value, name: str) -> sp.Expr:
     if not s or any(c not in "0123456789.eE+-*/() pi" for c in s):
         raise ValueError(f"{name} must look like '30deg', '0.5' or 'pi/2 - 1e-12', got {value!r}")
     try:
-        e = sp.sympify(s, rational=True, locals={"pi": sp.pi}) * scale
-    except (sp.SympifyError, TypeError, SyntaxError):
-        raise ValueError(f"{name} must look like '30deg', '0.5' or 'pi/2 - 1e-12', got {value!r}") from None
+        e = parse_expression(s, name, {"pi": sp.pi}, rational=True) * scale
+    except ValueError as err:
+        raise ValueError(f"{name} must look like '30deg', '0.5' or 'pi/2 - 1e-12' ({err}), got {value!r}") from None
     if e.free_symbols or e.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
         raise ValueError(f"{name} must be a finite angle, got {value!r}")
     return e

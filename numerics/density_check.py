@@ -46,10 +46,9 @@ def _problem(rho: sp.Expr, variables: tuple, thm: float) -> str | None:
         if not rho.is_extended_real or not rho.is_finite:
             return f"it is the constant {rho}, not a finite real number (decided symbolically)"
         return None if rho.is_positive else f"it is the constant {rho} <= 0 (decided symbolically)"
-    if len(variables) == 1:
-        problem = _ends_1d(rho, variables[0], thm)
-        if problem:
-            return problem
+    problem = _ends_1d(rho, variables[0], thm) if len(variables) == 1 else _ends_2d(rho, variables, thm)
+    if problem:
+        return problem
     vals = _grid_values(rho, variables, thm)
     if vals is None:
         return "it cannot be evaluated numerically (decided numerically)"
@@ -75,13 +74,38 @@ def _ends_1d(rho: sp.Expr, th: sp.Symbol, thm: float) -> str | None:
     exponent k = lim x rho'/rho, decided by SymPy's limit)."""
     x = sp.Symbol("x", positive=True)
     for end, expr in ((0, rho.subs(th, x)), (thm, rho.subs(th, sp.Float(thm, 30) - x))):
-        try:
-            k = sp.limit(x * sp.diff(sp.log(expr), x), x, 0, "+")
-        except (RuntimeError, ValueError, TypeError):  # pragma: no cover - SymPy's limit gave up
-            continue  # the grid below still looks at the values near this end
-        if k.is_real and k.is_finite and bool(k <= -1):
+        k = _exponent(expr, x)   # None: the grid below still looks at the values near this end
+        if k is not None and bool(k <= -1):
             return (f"it is not integrable at theta = {end:.6g} (it grows like |theta - {end:.6g}|^{k}; "
                     "decided symbolically)")
+    return None
+
+
+def _exponent(expr, x):
+    """k with expr ~ x^k as x -> 0+ (lim x d/dx log expr), or None when SymPy cannot say."""
+    try:
+        k = sp.limit(x * sp.diff(sp.log(expr), x), x, 0, "+")
+    except (RuntimeError, ValueError, TypeError, NotImplementedError):  # pragma: no cover - SymPy gave up
+        return None
+    return k if (k.is_real and k.is_finite) else None
+
+
+def _ends_2d(rho: sp.Expr, variables: tuple, thm: float) -> str | None:
+    """Integrability of a joint density at the edges and corners of the square: along an
+    edge (the other angle at a generic interior value) rho ~ d^k must have k > -1, towards
+    a corner along the diagonal k > -2 (a power of the distance r is integrable in two
+    dimensions iff k > -2)."""
+    x = sp.Symbol("x", positive=True)
+    t1, t2 = variables
+    top, mid = sp.Float(thm, 30), sp.Float(0.6180339887498949 * thm, 30)
+    edges = [(f"{a} = {e:.6g}", {a: (x if e == 0 else top - x), b: mid}, -1)
+             for a, b in ((t1, t2), (t2, t1)) for e in (0.0, thm)]
+    corners = [(f"the corner ({c1:.6g}, {c2:.6g})", {t1: x if c1 == 0 else top - x, t2: x if c2 == 0 else top - x}, -2)
+               for c1 in (0.0, thm) for c2 in (0.0, thm)]
+    for where, sub, limit in edges + corners:
+        k = _exponent(rho.subs(sub, simultaneous=True), x)
+        if k is not None and bool(k <= limit):
+            return f"it is not integrable at {where} (it grows like distance^{k}; decided symbolically)"
     return None
 
 

@@ -40,7 +40,7 @@ from .integrands import PlanarIntegrands, SymmetricIntegrands, planar_integrands
 from .validate import check_dim
 
 __all__ = ["INDEPENDENT", "LAWS", "PlanarLaw", "SplitLaw", "SymmetricLaw", "UNIFORM_ANGLE", "UNIFORM_CAP",
-           "get_law", "symmetric_law"]
+           "get_law"]
 
 THETA, U = kernel.theta, kernel.u
 
@@ -293,18 +293,14 @@ LAWS: dict[str, SplitLaw] = {law.name: law for law in (UNIFORM_ANGLE, UNIFORM_CA
 
 
 def get_law(name) -> SplitLaw:
-    """A law by name (or the law itself)."""
+    """A law by name, by a user spec ``symmetric:<density>`` or ``planar:<density>``
+    (``user_laws``), or the law itself."""
     if isinstance(name, SplitLaw):
         return name
+    if isinstance(name, str) and ":" in name:
+        from .user_laws import law_from_spec   # user_laws builds on this module's classes
+        return law_from_spec(name)
     if name not in LAWS:
-        raise ValueError(f"law must be one of {sorted(LAWS)}, got {name!r}")
+        raise ValueError(f"law must be one of {sorted(LAWS)}, or a user law 'symmetric:<density of theta>' or "
+                         f"'planar:<density of theta1, theta2>', got {name!r}")
     return LAWS[name]
-
-
-def symmetric_law(name: str, density, description: str = "user-defined symmetric law") -> SymmetricLaw:
-    """A user symmetric law from a density of theta (SymPy expression or string in ``theta``)."""
-    expr = sp.sympify(density, locals={"theta": THETA, "D": D_SYM}) if isinstance(density, str) else density
-    extra = expr.free_symbols - {THETA, D_SYM}
-    if extra:
-        raise ValueError(f"density must be an expression in theta (and D), got symbols {extra}")
-    return SymmetricLaw(name, description, density=expr)

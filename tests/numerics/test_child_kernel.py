@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from chainsplit.numerics.child_kernel import sphere_area
-from chainsplit.numerics.laws import LAWS, get_law, symmetric_law
+from chainsplit.numerics.laws import LAWS, get_law
+from chainsplit.numerics.user_laws import symmetric_law
 from chainsplit.numerics.moments import moments
 
 

@@ -4,7 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from chainsplit.numerics.laws import LAWS, get_law, symmetric_law
+from chainsplit.numerics.laws import LAWS, get_law
+from chainsplit.numerics.user_laws import symmetric_law
 from chainsplit.numerics.moments import moments
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from chainsplit.numerics.fastpath import nu_curve
-from chainsplit.numerics.laws import symmetric_law
+from chainsplit.numerics.user_laws import symmetric_law
 from chainsplit.numerics.moments import moments
 from chainsplit.numerics.poisson import nu
 

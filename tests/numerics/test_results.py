@@ -57,4 +57,4 @@ def test_store_resume_and_refusal(tmp_path):
         st.open(meta | {"seed": 2}, [4, 2], resume=True)
     st.open(meta, [4, 2], resume=False)
     assert not list((tmp_path / "run" / "chunks").glob("chunk_*.npz"))   # a new run clears old chunks
-    assert json.loads((tmp_path / "run" / "chunks" / "meta.json").read_text()) == meta
+    assert json.loads((tmp_path / "run" / "chunks" / "meta.json").read_text()) == meta | {"checksums": {}}
