@@ -146,8 +146,35 @@ def _positive(key, v, allow_zero=False):
         _fail(key, v, "a finite number " + (">= 0" if allow_zero else "> 0"))
 
 
+#: keys that take an angle: a string such as '30deg' or a number of radians
+_ANGLE_KEYS = {("splitting", "theta_max"), ("source", "theta0")}
+_KINDS = {"bool": ((bool,), "true or false"), "int": ((int,), "an integer"),
+          "float": ((int, float), "a number"), "str": ((str,), "a string"),
+          "list": ((list, tuple), "a list"), "float | None": ((int, float, type(None)), "a number")}
+
+
+def _check_types(s: Scene) -> None:
+    """Every key has the type its field declares (TOML and --set give any type; a string
+    where a number goes, or a number where true/false goes, is refused by name)."""
+    for sec in SECTIONS:
+        obj = getattr(s, sec)
+        for f in fields(obj):
+            v = getattr(obj, f.name)
+            if (sec, f.name) in _ANGLE_KEYS:
+                if isinstance(v, bool) or not isinstance(v, (str, int, float)):
+                    _fail(f"{sec}.{f.name}", v, "an angle: a string such as '30deg' or a number of radians")
+                continue
+            types, what = _KINDS[str(f.type)]
+            ok = isinstance(v, types) and (bool in types or not isinstance(v, bool))
+            if ok and isinstance(v, float) and not math.isfinite(v):
+                ok, what = False, "a finite number"
+            if not ok:
+                _fail(f"{sec}.{f.name}", v, what)
+
+
 def validate(s: Scene) -> None:
     """Check every value of the scene; raises SceneError at the first problem."""
+    _check_types(s)
     g, src, m, sp_, e, t = s.geometry, s.source, s.medium, s.splitting, s.effects, s.tallies
     if g.dim not in (2, 3) or isinstance(g.dim, bool):
         _fail("geometry.dim", g.dim, "2 or 3")
