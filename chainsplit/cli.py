@@ -91,7 +91,8 @@ def cmd_moments(args) -> int:
 
 def _add_law_options(p, law_default="symmetric-uniform-angle"):
     p.add_argument("--law", default=law_default,
-                   help="symmetric-uniform-angle, symmetric-uniform-cap or independent-angles")
+                   help="symmetric-uniform-angle, symmetric-uniform-cap, independent-angles, or a user law "
+                        "'symmetric:<density of theta>' or 'planar:<density of theta1, theta2>'")
     p.add_argument("--theta-max", required=True, dest="theta_max",
                    help="maximum split angle: '30deg', radians ('0.5'), or 'pi/2 - 1e-12'")
     p.add_argument("--dim", type=int, default=2, help="dimension D >= 2 (default 2)")
