@@ -4,6 +4,12 @@ Defects are non-overlapping discs of radius a, placed by random sequential addit
 density rho_d before any chain moves.  A chain hits a defect when its line passes within
 a of the centre; :func:`ray_cast` finds the first such defect along a ray by walking the
 cells of a :class:`Grid` that the ray crosses, and the distance to the walls.
+
+Periodic sides (x = -w and x = +w the same line): discs are placed without overlap across
+the seam (distances taken modulo 2w), a disc within a of the seam is also listed as a
+*ghost* copy shifted by 2w on the other side (so a ray near the seam sees it whole), and a
+ray that reaches a side continues from the other side.  Distances along a ray are then
+measured on the unwrapped line, and a hit is reported by the disc's own index.
 """
 from __future__ import annotations
 
@@ -15,26 +21,33 @@ import numpy as np
 from ..jit import kernel
 from .geometry import wall_distance
 
-__all__ = ["Grid", "Medium", "place_defects", "ray_cast"]
+__all__ = ["GIVEN_UP", "Grid", "MAX_WRAPS", "Medium", "place_defects", "ray_cast"]
 
 
 def place_defects(rng: np.random.Generator, half_width: float, height: float, density: float,
-                  radius: float) -> np.ndarray:
+                  radius: float, periodic: bool = False) -> np.ndarray:
     """Random sequential addition of non-overlapping discs, centres in the box.
 
     The number of discs is Poisson(density * area); candidates that overlap an already
-    placed disc are rejected and redrawn.  Returns the centres, shape (n, 2).
+    placed disc are rejected and redrawn.  With ``periodic`` sides overlap is tested
+    across the seam too.  Returns the centres, shape (n, 2).
     """
     area = 2 * half_width * height
     n = rng.poisson(density * area)
-    return _rsa(rng.random((4 * n + 64, 2)), n, half_width, height, radius)
+    return _rsa(rng.random((4 * n + 64, 2)), n, half_width, height, radius, periodic)
 
 
 @kernel
-def _rsa(u, n, w, h, a):  # pragma: no cover - compiled
-    cell = 2.0 * a
-    nx = int(math.ceil(2 * w / cell)) + 1
-    nz = int(math.ceil(h / cell)) + 1
+def _rsa(u, n, w, h, a, periodic):  # pragma: no cover - compiled
+    if periodic:
+        # whole cells of at least 2a across the period, so neighbours wrap exactly
+        nx = max(int(2 * w / (2.0 * a)), 1)
+        cell = max(2 * w / nx, 2.0 * a)
+    else:
+        cell = 2.0 * a
+        nx = int(math.ceil(2 * w / cell)) + 1
+    nz = int(math.ceil(h / (2.0 * a))) + 1
+    zcell = 2.0 * a
     head = -np.ones(nx * nz, np.int64)
     nxt = -np.ones(n, np.int64)
     out = np.empty((n, 2))
@@ -44,13 +57,19 @@ def _rsa(u, n, w, h, a):  # pragma: no cover - compiled
             break
         x = -w + 2 * w * u[c, 0]
         z = h * u[c, 1]
-        ix, iz = int((x + w) / cell), int(z / cell)
+        ix, iz = min(int((x + w) / cell), nx - 1), int(z / zcell)
         ok = True
-        for jx in range(max(ix - 1, 0), min(ix + 2, nx)):
+        lo, hi = (ix - 1, ix + 2) if periodic else (max(ix - 1, 0), min(ix + 2, nx))
+        for kx in range(lo, hi):
+            jx = kx % nx
+            if periodic and nx < 3 and kx != jx:
+                continue   # fewer than three cells: each is already visited unwrapped
             for jz in range(max(iz - 1, 0), min(iz + 2, nz)):
                 p = head[jz * nx + jx]
                 while p >= 0:
                     dx, dz = out[p, 0] - x, out[p, 1] - z
+                    if periodic:
+                        dx -= 2 * w * round(dx / (2 * w))
                     if dx * dx + dz * dz < 4 * a * a:
                         ok = False
                     p = nxt[p]
@@ -92,6 +111,10 @@ class Medium(NamedTuple):
 
     px: np.ndarray      # centres (m,)
     pz: np.ndarray
+    gx: np.ndarray      # centres as the ray cast sees them: the discs, then their ghosts
+    gz: np.ndarray
+    alias: np.ndarray   # the disc each of gx, gz is (its own index for the discs)
+    periodic: bool
     a: float            # radius
     split: np.ndarray   # each defect's frozen split, (8, m): rows of ``sampling.POOL_ROWS``
     start: np.ndarray   # the cell grid (see Grid)
@@ -104,17 +127,54 @@ class Medium(NamedTuple):
 
     @classmethod
     def build(cls, centres: np.ndarray, radius: float, box, split: np.ndarray) -> "Medium":
-        g = Grid(centres, radius, box.half_width, box.height)
-        return cls(np.ascontiguousarray(centres[:, 0]), np.ascontiguousarray(centres[:, 1]), radius, split,
-                   g.start, g.items, g.cell, g.w, g.h, g.nx, g.nz)
+        m, w = centres.shape[0], box.half_width
+        alias = np.arange(m)
+        seen = centres
+        if box.periodic:
+            left, right = centres[:, 0] < -w + radius, centres[:, 0] > w - radius
+            ghosts = np.concatenate([centres[left] + [2 * w, 0.0], centres[right] - [2 * w, 0.0]])
+            seen = np.concatenate([centres, ghosts])
+            alias = np.concatenate([alias, np.flatnonzero(left), np.flatnonzero(right)])
+        g = Grid(seen, radius, w, box.height)
+        return cls(np.ascontiguousarray(centres[:, 0]), np.ascontiguousarray(centres[:, 1]),
+                   np.ascontiguousarray(seen[:, 0]), np.ascontiguousarray(seen[:, 1]), alias.astype(np.int64),
+                   bool(box.periodic), radius, split, g.start, g.items, g.cell, g.w, g.h, g.nx, g.nz)
+
+
+#: a ray that wraps round a periodic box more often than this is given up (dropped):
+#: only a nearly horizontal ray in a nearly empty box gets there
+MAX_WRAPS = 10_000
+#: the wall index ray_cast reports for a ray given up after MAX_WRAPS
+GIVEN_UP = -2
 
 
 @kernel
 def ray_cast(med, ox, oz, nx_, nz_, tmin, exclude):  # pragma: no cover - compiled
     """First disc of ``med`` (other than ``exclude``) whose entry point lies beyond
     ``tmin`` along the ray from (ox, oz) along (nx_, nz_), and the distance to the walls.
-    Returns (index or -1, entry distance, wall distance, wall index)."""
-    px, pz, a, start, items, cell, w = med.px, med.pz, med.a, med.start, med.items, med.cell, med.w
+    Returns (disc index or -1, entry distance, wall distance, wall index); with periodic
+    sides, distances along the unwrapped ray, and the wall is the top or the bottom (or
+    GIVEN_UP)."""
+    if not med.periodic:
+        return _cast_in_box(med, ox, oz, nx_, nz_, tmin, exclude)
+    w = med.w
+    done = 0.0
+    for _ in range(MAX_WRAPS):
+        j, te, tw, wall = _cast_in_box(med, ox, oz, nx_, nz_, tmin - done, exclude)
+        if j >= 0:
+            return j, te + done, tw + done, wall
+        if wall < 2:
+            return -1, 1e300, tw + done, wall
+        # through a side: on from the same point of the other side
+        done += tw
+        ox, oz = ox + tw * nx_ + (2 * w if wall == 2 else -2 * w), oz + tw * nz_
+    return -1, 1e300, done, GIVEN_UP
+
+
+@kernel
+def _cast_in_box(med, ox, oz, nx_, nz_, tmin, exclude):  # pragma: no cover - compiled
+    """ray_cast inside the box, the sides taken as walls (ghost discs included)."""
+    px, pz, alias, a, start, items, cell, w = med.gx, med.gz, med.alias, med.a, med.start, med.items, med.cell, med.w
     gnx, gnz = med.gnx, med.gnz
     tw, wall = wall_distance(ox, 0.0, oz, nx_, 0.0, nz_, w, med.h, True, False)
     # cell walk (Amanatides-Woo)
@@ -137,7 +197,7 @@ def ray_cast(med, ox, oz, nx_, nz_, tmin, exclude):  # pragma: no cover - compil
         c = iz * gnx + ix
         for q in range(start[c], start[c + 1]):
             j = items[q]
-            if j == exclude:
+            if alias[j] == exclude:
                 continue
             rx, rz = px[j] - ox, pz[j] - oz
             tc = rx * nx_ + rz * nz_
@@ -162,5 +222,5 @@ def ray_cast(med, ox, oz, nx_, nz_, tmin, exclude):  # pragma: no cover - compil
             if iz < 0 or iz >= gnz:
                 break
     if best >= 0 and bt < tw:
-        return best, bt, tw, wall
+        return alias[best], bt, tw, wall
     return -1, 1e300, tw, wall

@@ -1,4 +1,5 @@
-"""The frozen medium with merging: the paper's Psi-Y network (Section 2), in 2-D.
+"""The frozen medium with merging: the paper's Psi-Y network (Section 2), in 2-D, with
+absorbing or periodic sides (``defects.py``: a chain that leaves one side enters the other).
 
 Defects (``defects.py``) are placed before any chain moves; each defect draws its split
 (angles, force weights and mirror side) once, from the scene's law through
@@ -33,7 +34,7 @@ import numpy as np
 
 from ..jit import kernel
 from ..sampling import W1, W2, child_dirs
-from .defects import Medium, place_defects, ray_cast
+from .defects import GIVEN_UP, Medium, place_defects, ray_cast
 from .geometry import Box, source_chains
 from .scene import Scene
 from .tallies import ChunkTally
@@ -271,7 +272,12 @@ def _emit(med, net, origin, ox, oz, f, nx_, nz_, parent, fc, merging):  # pragma
         tmin = te  # pass through an ancestor
     if j >= 0:
         ci[cid, TARGET] = j
-        cf[cid, X1], cf[cid, Z1] = med.px[j], med.pz[j]
+        # segments run from centre to centre on the unwrapped line (across a periodic seam
+        # the target's image is 2w away from the disc itself)
+        x1 = med.px[j]
+        if med.periodic:
+            x1 += 2 * med.w * round((ox + te * nx_ - x1) / (2 * med.w))
+        cf[cid, X1], cf[cid, Z1] = x1, med.pz[j]
         # append to j's incoming list (arrival order)
         net.in_next[cid], net.in_prev[cid] = -1, net.in_tail[j]
         if net.in_tail[j] >= 0:
@@ -281,6 +287,9 @@ def _emit(med, net, origin, ox, oz, f, nx_, nz_, parent, fc, merging):  # pragma
         net.in_tail[j] = cid
         net.n_in[j] += 1
         _enqueue(net, j)
+    elif wall == GIVEN_UP:
+        ci[cid, TARGET] = DROPPED
+        cf[cid, X1], cf[cid, Z1] = ox, oz
     else:
         ci[cid, TARGET] = -1 - wall
         cf[cid, X1], cf[cid, Z1] = ox + tw * nx_, oz + tw * nz_
@@ -374,7 +383,7 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
     for k in range(n_samples):
         rng = rngs[k]
         defects = place_defects(rng, box.half_width, box.height, scene.medium.defect_density,
-                                scene.medium.defect_radius)
+                                scene.medium.defect_radius, box.periodic)
         net = Network(scene, rng, defects)
         ok, events = net.settle()
         tries = 0
@@ -383,7 +392,7 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
             ok, events = net.settle(np.random.default_rng(rng.integers(2 ** 63)))
         unsettled[k], retried[k] = not ok, tries
         ch = net.chains()
-        _score(tally, k, ch, net.src)
+        _score(tally, k, ch, net.src, box)
         if tally.fields_on:
             live = ch[ch[:, C_TARGET] != DROPPED]
             seg = live[:, C_END] - live[:, C_START]
@@ -410,7 +419,7 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
     return out
 
 
-def _score(tally: ChunkTally, k: int, ch: np.ndarray, src: int) -> None:
+def _score(tally: ChunkTally, k: int, ch: np.ndarray, src: int, box: Box) -> None:
     """Book sample k: applied force (the source's chains), walls, cutoff losses."""
     sid = np.full(ch.shape[0], k)
     fn = ch[:, C_FORCE, None] * ch[:, C_DIR]
@@ -419,7 +428,11 @@ def _score(tally: ChunkTally, k: int, ch: np.ndarray, src: int) -> None:
     walls = is_wall(ch[:, C_TARGET])
     dropped = ch[:, C_TARGET] == DROPPED
     if np.any(walls):
-        tally.absorbed(k, wall_of(ch[walls, C_TARGET]).astype(np.intp), ch[walls, C_END], ch[walls, C_DIR],
+        end = ch[walls, C_END]
+        if box.periodic:   # an exit across the seam is binned where it really is
+            end = end.copy()
+            end[:, 0] = (end[:, 0] + box.half_width) % (2 * box.half_width) - box.half_width
+        tally.absorbed(k, wall_of(ch[walls, C_TARGET]).astype(np.intp), end, ch[walls, C_DIR],
                        ch[walls, C_FORCE])
     if np.any(dropped):
         tally.dropped(sid[dropped], fn[dropped])
@@ -428,5 +441,5 @@ def _score(tally: ChunkTally, k: int, ch: np.ndarray, src: int) -> None:
 
 def _bottom_of(ch: np.ndarray, scene: Scene, src: int) -> np.ndarray:
     t = ChunkTally(scene, 1, keep_rows=True)
-    _score(t, 0, ch, src)
+    _score(t, 0, ch, src, Box.from_scene(scene))
     return t.bottom[0] if t.bins else np.zeros(1)

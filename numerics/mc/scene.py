@@ -202,9 +202,6 @@ def validate(s: Scene) -> None:
             _fail("medium.mean_free_path", m.mean_free_path,
                   "only for an annealed medium (a frozen medium's follows from its defects)")
     if m.kind == "frozen":
-        if g.sides != "absorbing":
-            _fail("geometry.sides", g.sides, "'absorbing' for a frozen medium (periodic sides are implemented "
-                  "for the annealed medium only)")
         if g.dim != 2:
             _fail("geometry.dim", g.dim, "2 for a frozen medium (3-D frozen defects are not implemented)")
         cov = m.defect_density * math.pi * m.defect_radius ** 2
