@@ -141,9 +141,10 @@ class Medium(NamedTuple):
                    bool(box.periodic), radius, split, g.start, g.items, g.cell, g.w, g.h, g.nx, g.nz)
 
 
-#: a ray that wraps round a periodic box more often than this is given up (dropped):
-#: only a nearly horizontal ray in a nearly empty box gets there
-MAX_WRAPS = 10_000
+#: a chain that goes round a periodic box (travels 2w sideways) more than this many times
+#: without ending is given up (booked as dropped): only a nearly horizontal chain gets there, one that meets
+#: only its own ancestors (which it passes through) or no disc at all
+MAX_WRAPS = 8
 #: the wall index ray_cast reports for a ray given up after MAX_WRAPS
 GIVEN_UP = -2
 
@@ -156,11 +157,13 @@ def ray_cast(med, ox, oz, nx_, nz_, tmin, exclude):  # pragma: no cover - compil
     sides, distances along the unwrapped ray, and the wall is the top or the bottom (or
     GIVEN_UP)."""
     if not med.periodic:
-        return _cast_in_box(med, ox, oz, nx_, nz_, tmin, exclude)
+        return _cast_in_box(med, ox, oz, nx_, nz_, tmin, exclude, 0.0)
     w = med.w
     done = 0.0
     for _ in range(MAX_WRAPS):
-        j, te, tw, wall = _cast_in_box(med, ox, oz, nx_, nz_, tmin - done, exclude)
+        if tmin * abs(nx_) > 2 * w * MAX_WRAPS:
+            break   # passed through ancestors round and round: given up
+        j, te, tw, wall = _cast_in_box(med, ox, oz, nx_, nz_, tmin, exclude, done)
         if j >= 0:
             return j, te + done, tw + done, wall
         if wall < 2:
@@ -172,8 +175,11 @@ def ray_cast(med, ox, oz, nx_, nz_, tmin, exclude):  # pragma: no cover - compil
 
 
 @kernel
-def _cast_in_box(med, ox, oz, nx_, nz_, tmin, exclude):  # pragma: no cover - compiled
-    """ray_cast inside the box, the sides taken as walls (ghost discs included)."""
+def _cast_in_box(med, ox, oz, nx_, nz_, tmin, exclude, done):  # pragma: no cover - compiled
+    """ray_cast inside the box, the sides taken as walls (ghost discs included), for a ray
+    that has already travelled ``done``: an entry point counts if ``done + t > tmin``, in
+    the ray's own distance (tested there, not as t > tmin - done, whose rounding would let
+    a passed disc be found again and again)."""
     px, pz, alias, a, start, items, cell, w = med.gx, med.gz, med.alias, med.a, med.start, med.items, med.cell, med.w
     gnx, gnz = med.gnx, med.gnz
     tw, wall = wall_distance(ox, 0.0, oz, nx_, 0.0, nz_, w, med.h, True, False)
@@ -204,7 +210,7 @@ def _cast_in_box(med, ox, oz, nx_, nz_, tmin, exclude):  # pragma: no cover - co
             d2 = rx * rx + rz * rz - tc * tc
             if d2 < a * a and tc > 0:
                 te = tc - math.sqrt(a * a - d2)
-                if te > tmin and te < bt:
+                if te + done > tmin and te < bt:
                     best, bt = j, te
         t_next = min(bx, bz)
         if best >= 0 and bt <= t_next:

@@ -13,7 +13,18 @@ current incoming chains:
 
 Whenever a node's incoming set changes, its outputs are deleted (their targets lose an
 incoming chain and are recomputed in turn) and new outputs are cast.  Nodes are
-processed first in, first out (breadth first: depth first costs far more).  Segments run
+processed first in, first out (``effects.order = "fifo"``, breadth first: depth first
+costs far more), or shallowest first (``"depth"``: a binary heap keyed by the defect's
+depth z; when every chain points down each node is then updated once, after all its
+inputs are final).
+
+``effects.upward``: with ``"interact"`` (default) a chain ends at the first defect it
+meets that is not its ancestor, whichever way it points.  With ``"pass"`` it ends only at
+a defect deeper than its origin (an upward chain passes through discs to the top wall):
+the network is then ordered by depth, so with ``order = "depth"`` every node is updated
+at most once and every sample settles, in at most one update per defect.  This is a
+different convention from the paper's (it changes the network wherever a chain points
+up), offered because the paper's procedure does not settle in deep layers.  Segments run
 from node centre to node centre; chains below the cutoff are dropped (and booked).
 
 Cycles: a chain never interacts with a defect that is one of its own ancestors; it
@@ -35,7 +46,7 @@ import numpy as np
 from ..jit import kernel
 from ..sampling import W1, W2, child_dirs
 from .defects import GIVEN_UP, Medium, place_defects, ray_cast
-from .geometry import Box, source_chains
+from .geometry import Box, source_chains, wall_distance
 from .scene import Scene
 from .tallies import ChunkTally
 
@@ -51,7 +62,9 @@ DROPPED = -10
 ORIGIN, TARGET, PARENT = range(3)
 F, NX, NZ, X0, Z0, X1, Z1 = range(7)
 # the scalar state of a settle (an int64 array, so that the helpers can update it)
-N_CHAINS, Q_HEAD, Q_LEN, STAMP, OVERFLOW = range(5)
+N_CHAINS, Q_HEAD, Q_LEN, STAMP, OVERFLOW, BY_DEPTH, DOWN_ONLY = range(7)
+#: processing orders of ``effects.order``
+ORDERS = ("fifo", "depth")
 
 #: columns of :meth:`Network.chains` (and of the ``network_chains`` tally)
 CHAIN_COLUMNS = ("origin", "target", "force", "nx", "nz", "x0", "z0", "x1", "z1")
@@ -87,6 +100,7 @@ class Net(NamedTuple):
     out_head: np.ndarray
     rank: np.ndarray
     queue: np.ndarray
+    depth: np.ndarray   # each node's depth z (the key of the depth order)
     dirty: np.ndarray
     seen: np.ndarray
     stack: np.ndarray
@@ -126,7 +140,8 @@ class Network:
         """
         seed = -1 if order_rng is None else int(order_rng.integers(2 ** 62))
         while True:
-            net = _new_net(self.m, self._capacity)
+            net = _new_net(self.m, self._capacity, self.medium.pz, self.scene.effects.order == "depth",
+                           self.scene.effects.upward == "pass")
             status, events = _settle(self.medium, net, self.source, self.fc, self.merging,
                                      self.scene.effects.max_events, seed)
             if status != FULL:
@@ -146,14 +161,16 @@ class Network:
         return np.minimum(self._state.n_in, 2)
 
 
-def _new_net(m: int, capacity: int) -> Net:
+def _new_net(m: int, capacity: int, depth: np.ndarray, by_depth: bool, down_only: bool) -> Net:
+    st = np.zeros(7, np.int64)
+    st[BY_DEPTH], st[DOWN_ONLY] = by_depth, down_only
     return Net(ci=np.empty((capacity, 3), np.int64), cf=np.empty((capacity, 7)),
                alive=np.zeros(capacity, np.bool_), in_next=np.empty(capacity, np.int64),
                in_prev=np.empty(capacity, np.int64), out_next=np.empty(capacity, np.int64),
                mark=np.zeros(capacity, np.int64), in_head=-np.ones(m, np.int64), in_tail=-np.ones(m, np.int64),
                n_in=np.zeros(m, np.int64), out_head=-np.ones(m + 1, np.int64), rank=np.zeros(m + 1, np.int64),
-               queue=np.empty(m + 1, np.int64), dirty=np.zeros(m, np.bool_), seen=np.zeros(m + 1, np.int64),
-               stack=np.empty(capacity + 1, np.int64), st=np.zeros(5, np.int64))
+               queue=np.empty(m + 1, np.int64), depth=depth, dirty=np.zeros(m, np.bool_),
+               seen=np.zeros(m + 1, np.int64), stack=np.empty(capacity + 1, np.int64), st=st)
 
 
 @kernel
@@ -171,12 +188,15 @@ def _settle(med, net, source, fc, merging, cap, seed):  # pragma: no cover - com
     while st[Q_LEN] > 0:
         if st[OVERFLOW]:
             return FULL, events
-        qh, ql = st[Q_HEAD], st[Q_LEN]
-        if seed >= 0 and ql > 1:
-            k = (qh + np.random.randint(0, ql)) % (m + 1)
-            net.queue[qh], net.queue[k] = net.queue[k], net.queue[qh]
-        d = net.queue[qh]
-        st[Q_HEAD], st[Q_LEN] = (qh + 1) % (m + 1), ql - 1
+        if st[BY_DEPTH]:
+            d = _pop_shallowest(net)
+        else:
+            qh, ql = st[Q_HEAD], st[Q_LEN]
+            if seed >= 0 and ql > 1:
+                k = (qh + np.random.randint(0, ql)) % (m + 1)
+                net.queue[qh], net.queue[k] = net.queue[k], net.queue[qh]
+            d = net.queue[qh]
+            st[Q_HEAD], st[Q_LEN] = (qh + 1) % (m + 1), ql - 1
         net.dirty[d] = False
         events += 1
         if events > cap:
@@ -262,6 +282,17 @@ def _emit(med, net, origin, ox, oz, f, nx_, nz_, parent, fc, merging):  # pragma
         j, te, tw, wall = ray_cast(med, ox, oz, nx_, nz_, tmin, origin)
         if j < 0:
             break
+        if st[DOWN_ONLY] and med.pz[j] <= oz:
+            if nz_ < 0 and te * -nz_ > med.a:
+                # rising by more than a, no disc it meets can be deeper than its origin:
+                # it goes to the wall (rather than casting on through every disc)
+                tw, wall = wall_distance(ox, 0.0, oz, nx_, 0.0, nz_, med.w, med.h, True, med.periodic)
+                j = -1
+                break
+            tmin = te  # upward == 'pass': a chain ends only at a deeper defect
+            continue
+        if st[DOWN_ONLY]:
+            break   # a deeper defect is nobody's ancestor here: ancestors are all shallower
         if merging:
             # a merged node's output depends on all its inputs: ancestry is through nodes
             if not _is_ancestor(net, j, origin, m):
@@ -300,8 +331,57 @@ def _enqueue(net, j):  # pragma: no cover - compiled
     if not net.dirty[j]:
         st = net.st
         net.dirty[j] = True
-        net.queue[(st[Q_HEAD] + st[Q_LEN]) % net.queue.shape[0]] = j
-        st[Q_LEN] += 1
+        if st[BY_DEPTH]:
+            _push_by_depth(net, j)
+        else:
+            net.queue[(st[Q_HEAD] + st[Q_LEN]) % net.queue.shape[0]] = j
+            st[Q_LEN] += 1
+
+
+@kernel(inline="always")
+def _before(net, a, b):  # pragma: no cover - compiled
+    """Depth order: the shallower node first, ties by index (so the order is total)."""
+    da, db = net.depth[a], net.depth[b]
+    return da < db or (da == db and a < b)
+
+
+@kernel
+def _push_by_depth(net, j):  # pragma: no cover - compiled
+    """Insert j in the binary heap net.queue[:Q_LEN] keyed by depth."""
+    q, st = net.queue, net.st
+    i = st[Q_LEN]
+    st[Q_LEN] = i + 1
+    while i > 0:
+        p = (i - 1) // 2
+        if not _before(net, j, q[p]):
+            break
+        q[i] = q[p]
+        i = p
+    q[i] = j
+
+
+@kernel
+def _pop_shallowest(net):  # pragma: no cover - compiled
+    """Remove and return the shallowest queued node."""
+    q, st = net.queue, net.st
+    top = q[0]
+    n = st[Q_LEN] - 1
+    st[Q_LEN] = n
+    if n > 0:
+        last = q[n]
+        i = 0
+        while True:
+            c = 2 * i + 1
+            if c >= n:
+                break
+            if c + 1 < n and _before(net, q[c + 1], q[c]):
+                c += 1
+            if not _before(net, q[c], last):
+                break
+            q[i] = q[c]
+            i = c
+        q[i] = last
+    return top
 
 
 @kernel

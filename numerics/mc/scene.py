@@ -67,6 +67,8 @@ class Effects:
     branching: str = "full"       # annealed: 'full' (keep every child) or 'sample'
     max_events: int = 2_000_000   # work cap per sample (collisions or defect updates)
     retries: int = 2              # frozen: reorders tried when a sample does not settle
+    order: str = "fifo"           # frozen: processing order of the settle, 'fifo' or 'depth'
+    upward: str = "interact"      # frozen: an upward chain 'interact's with defects, or 'pass'es to the top
 
 
 @dataclass
@@ -236,6 +238,10 @@ def validate(s: Scene) -> None:
     if not isinstance(e.max_events, int) or not 100 <= e.max_events <= 20_000_000:
         # a frozen sample keeps every chain it ever made, about 250 bytes per update
         _fail("effects.max_events", e.max_events, "an integer in [100, 20000000] (memory grows with it)")
+    if e.order not in ("fifo", "depth"):
+        _fail("effects.order", e.order, "'fifo' (first in, first out) or 'depth' (shallowest defect first)")
+    if e.upward not in ("interact", "pass"):
+        _fail("effects.upward", e.upward, "'interact' (the paper) or 'pass' (a chain ends only at a deeper defect)")
     if not isinstance(e.retries, int) or e.retries < 0:
         _fail("effects.retries", e.retries, "an integer >= 0")
     if not isinstance(t.bottom_bins, int) or not 1 <= t.bottom_bins <= 100_000:
