@@ -16,15 +16,7 @@ incoming chain and are recomputed in turn) and new outputs are cast.  Nodes are
 processed first in, first out (``effects.order = "fifo"``, breadth first: depth first
 costs far more), or shallowest first (``"depth"``: a binary heap keyed by the defect's
 depth z; when every chain points down each node is then updated once, after all its
-inputs are final).
-
-``effects.upward``: with ``"interact"`` (default) a chain ends at the first defect it
-meets that is not its ancestor, whichever way it points.  With ``"pass"`` it ends only at
-a defect deeper than its origin (an upward chain passes through discs to the top wall):
-the network is then ordered by depth, so with ``order = "depth"`` every node is updated
-at most once and every sample settles, in at most one update per defect.  This is a
-different convention from the paper's (it changes the network wherever a chain points
-up), offered because the paper's procedure does not settle in deep layers.  Segments run
+inputs are final).  Segments run
 from node centre to node centre; chains below the cutoff are dropped (and booked).
 
 Cycles: a chain never interacts with a defect that is one of its own ancestors; it
@@ -46,7 +38,8 @@ import numpy as np
 from ..jit import kernel
 from ..sampling import W1, W2, child_dirs
 from .defects import GIVEN_UP, Medium, place_defects, ray_cast
-from .geometry import Box, source_chains, wall_distance
+from . import network_stats
+from .geometry import BOTTOM, Box, source_chains
 from .scene import Scene
 from .tallies import ChunkTally
 
@@ -62,7 +55,7 @@ DROPPED = -10
 ORIGIN, TARGET, PARENT = range(3)
 F, NX, NZ, X0, Z0, X1, Z1 = range(7)
 # the scalar state of a settle (an int64 array, so that the helpers can update it)
-N_CHAINS, Q_HEAD, Q_LEN, STAMP, OVERFLOW, BY_DEPTH, DOWN_ONLY = range(7)
+N_CHAINS, Q_HEAD, Q_LEN, STAMP, OVERFLOW, BY_DEPTH = range(6)
 #: processing orders of ``effects.order``
 ORDERS = ("fifo", "depth")
 
@@ -140,8 +133,10 @@ class Network:
         """
         seed = -1 if order_rng is None else int(order_rng.integers(2 ** 62))
         while True:
-            net = _new_net(self.m, self._capacity, self.medium.pz, self.scene.effects.order == "depth",
-                           self.scene.effects.upward == "pass")
+            # a retry (order_rng) is always a shuffled first-in-first-out order: the depth
+            # order is deterministic and would only repeat itself
+            by_depth = self.scene.effects.order == "depth" and order_rng is None
+            net = _new_net(self.m, self._capacity, self.medium.pz, by_depth)
             status, events = _settle(self.medium, net, self.source, self.fc, self.merging,
                                      self.scene.effects.max_events, seed)
             if status != FULL:
@@ -161,9 +156,9 @@ class Network:
         return np.minimum(self._state.n_in, 2)
 
 
-def _new_net(m: int, capacity: int, depth: np.ndarray, by_depth: bool, down_only: bool) -> Net:
-    st = np.zeros(7, np.int64)
-    st[BY_DEPTH], st[DOWN_ONLY] = by_depth, down_only
+def _new_net(m: int, capacity: int, depth: np.ndarray, by_depth: bool) -> Net:
+    st = np.zeros(6, np.int64)
+    st[BY_DEPTH] = by_depth
     return Net(ci=np.empty((capacity, 3), np.int64), cf=np.empty((capacity, 7)),
                alive=np.zeros(capacity, np.bool_), in_next=np.empty(capacity, np.int64),
                in_prev=np.empty(capacity, np.int64), out_next=np.empty(capacity, np.int64),
@@ -282,17 +277,6 @@ def _emit(med, net, origin, ox, oz, f, nx_, nz_, parent, fc, merging):  # pragma
         j, te, tw, wall = ray_cast(med, ox, oz, nx_, nz_, tmin, origin)
         if j < 0:
             break
-        if st[DOWN_ONLY] and med.pz[j] <= oz:
-            if nz_ < 0 and te * -nz_ > med.a:
-                # rising by more than a, no disc it meets can be deeper than its origin:
-                # it goes to the wall (rather than casting on through every disc)
-                tw, wall = wall_distance(ox, 0.0, oz, nx_, 0.0, nz_, med.w, med.h, True, med.periodic)
-                j = -1
-                break
-            tmin = te  # upward == 'pass': a chain ends only at a deeper defect
-            continue
-        if st[DOWN_ONLY]:
-            break   # a deeper defect is nobody's ancestor here: ancestors are all shallower
         if merging:
             # a merged node's output depends on all its inputs: ancestry is through nodes
             if not _is_ancestor(net, j, origin, m):
@@ -460,6 +444,7 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
     delta_bottom = np.zeros(n_samples)
     delta_integral = np.zeros(n_samples)
     extra = {}
+    stats = {key: [] for key in network_stats.KEYS} if scene.tallies.merging_stats else None
     for k in range(n_samples):
         rng = rngs[k]
         defects = place_defects(rng, box.half_width, box.height, scene.medium.defect_density,
@@ -479,6 +464,11 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
             tally.track(np.full(live.shape[0], k), live[:, C_START], live[:, C_DIR], live[:, C_FORCE],
                         np.hypot(seg[:, 0], seg[:, 1]), rng)
         tally.n_events[k] = events
+        if stats is not None:
+            one = network_stats.sample_stats(ch, defects, net._state.n_in, scene.geometry.width, box.height,
+                                             scene.tallies.field_cells[1], -1 - BOTTOM)
+            for key in stats:
+                stats[key].append(one[key])
         if scene.tallies.network and k == 0:
             extra = {"network_chains": ch, "network_defects": defects, "network_types": net.types()}
         if scene.tallies.order_check and ok:
@@ -492,6 +482,8 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
             differs[k] = ok2 and (ch.shape != ch2.shape or delta_bottom[k] > 1e-12)
     out = tally.result()
     out["unsettled"], out["retried"] = unsettled, retried
+    if stats is not None:
+        out.update({key: np.array(v) for key, v in stats.items()})
     if scene.tallies.order_check:
         out["order_differs"], out["order_delta_bottom"] = differs, delta_bottom
         out["order_delta_integral"] = delta_integral

@@ -31,7 +31,7 @@ import numpy as np
 
 from chainsplit import __version__
 
-from . import tallies
+from . import network_stats, tallies
 from .scene import Scene, from_dict
 from .store import RunStore
 
@@ -116,7 +116,16 @@ class RunResult:
             out["recomputed_chunks"] = {str(i): why for i, why in sorted(self.recomputed.items())}
         if self.pool_restarts:
             out["pool_restarts"] = self.pool_restarts
-        return out | tallies.summarize(self.data, self.samples, self.cpu_seconds)
+        return out | tallies.summarize(self.data, self.samples, self.cpu_seconds,
+                                       uniform_load=self.scene.source.kind == "uniform") \
+            | network_stats.summarize(self.data)
+
+    def stress_ratio_mid(self) -> tallies.Estimate:
+        """sigma_xx / sigma_zz over the middle fifth of the depth, with its standard error
+        from the samples (field tallies on)."""
+        if "mid_sigma" not in self.data:
+            raise ValueError("this run has no field tallies (tallies.fields = false)")
+        return tallies.stress_ratio_mid(self.data)
 
     def profile(self) -> dict:
         """The bottom response G(x, h) per bin (see ``tallies.bottom_profile``)."""

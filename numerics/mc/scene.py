@@ -21,7 +21,7 @@ from ..laws import get_law
 #: Random sequential addition of discs saturates at coverage 0.547 (2-D); a denser
 #: frozen medium cannot be placed that way.
 RSA_COVERAGE_2D = 0.547
-SHIPPED = ("fig3", "fig4", "fig5", "annealed", "annealed3d", "confined", "confined3d")
+SHIPPED = ("fig3", "fig4", "fig5", "annealed", "annealed3d", "confined", "confined3d", "confined-frozen")
 
 
 class SceneError(ValueError):
@@ -68,7 +68,6 @@ class Effects:
     max_events: int = 2_000_000   # work cap per sample (collisions or defect updates)
     retries: int = 2              # frozen: reorders tried when a sample does not settle
     order: str = "fifo"           # frozen: processing order of the settle, 'fifo' or 'depth'
-    upward: str = "interact"      # frozen: an upward chain 'interact's with defects, or 'pass'es to the top
 
 
 @dataclass
@@ -82,6 +81,7 @@ class Tallies:
     field_cells: list = field(default_factory=lambda: [20, 20])   # [nx, nz]
     network: bool = False         # keep the network of the first sample (segments, forces)
     order_check: bool = False     # frozen: rerun each sample in another order and compare
+    merging_stats: bool = False   # frozen: chain density, forces, Y/Psi counts, angles against depth
 
 
 @dataclass
@@ -240,8 +240,6 @@ def validate(s: Scene) -> None:
         _fail("effects.max_events", e.max_events, "an integer in [100, 20000000] (memory grows with it)")
     if e.order not in ("fifo", "depth"):
         _fail("effects.order", e.order, "'fifo' (first in, first out) or 'depth' (shallowest defect first)")
-    if e.upward not in ("interact", "pass"):
-        _fail("effects.upward", e.upward, "'interact' (the paper) or 'pass' (a chain ends only at a deeper defect)")
     if not isinstance(e.retries, int) or e.retries < 0:
         _fail("effects.retries", e.retries, "an integer >= 0")
     if not isinstance(t.bottom_bins, int) or not 1 <= t.bottom_bins <= 100_000:
@@ -251,6 +249,8 @@ def validate(s: Scene) -> None:
         _fail("tallies.field_cells", t.field_cells, "[nx, nz], integers in [1, 2000]")
     if t.order_check and m.kind != "frozen":
         _fail("tallies.order_check", True, "only for a frozen medium")
+    if t.merging_stats and m.kind != "frozen":
+        _fail("tallies.merging_stats", True, "only for a frozen medium (the annealed one has no network)")
 
 
 def from_dict(data: dict, name: str = "scene") -> Scene:

@@ -152,6 +152,13 @@ class ChunkTally:
         if self.fields_on:
             out["fields_sum"] = self._partials(self.fields)
             out["fields_sumsq"] = self._partials(self.fields ** 2)
+            # every sample's sigma_xx and sigma_zz summed over the middle fifth of the depth,
+            # so the mid-layer ratio gets its error from the samples themselves (covariance
+            # included)
+            rows = mid_rows(self.nz)
+            cols = (rows[:, None] * self.nx + np.arange(self.nx)).ravel()
+            out["mid_sigma"] = np.stack([self.fields[:, 3, cols].sum(axis=1), self.fields[:, 5, cols].sum(axis=1)],
+                                        axis=1)
         return out
 
     def _partials(self, a: np.ndarray) -> np.ndarray:
@@ -356,8 +363,31 @@ def field(result: dict, scene: Scene, name: str) -> Estimate:
     return Estimate(m / scale, np.sqrt(var) / scale)
 
 
-def summarize(result: dict, samples: int, seconds: float) -> dict:
-    """The tallies' part of a run's JSON record."""
+def mid_rows(nz: int) -> np.ndarray:
+    """Rows of the field grid whose centres lie in the middle fifth of the depth (the
+    middle row when none does)."""
+    centres = (np.arange(nz) + 0.5) / nz
+    rows = np.flatnonzero((centres >= 0.4) & (centres <= 0.6))
+    return rows if rows.size else np.array([nz // 2])
+
+
+def stress_ratio_mid(result: dict) -> Estimate:
+    """sigma_xx / sigma_zz over the middle fifth of the depth: the ratio of the sample
+    means, its standard error by the delta method with the samples' covariance."""
+    m = result["mid_sigma"]
+    n = m.shape[0]
+    a, b = m[:, 0].mean(), m[:, 1].mean()
+    r = a / b
+    if n < 2:
+        return Estimate(float(r), float("nan"))
+    c = np.cov(m[:, 0], m[:, 1], ddof=1)
+    var = (c[0, 0] / a ** 2 + c[1, 1] / b ** 2 - 2 * c[0, 1] / (a * b)) * r ** 2 / n
+    return Estimate(float(r), float(np.sqrt(max(var, 0.0))))
+
+
+def summarize(result: dict, samples: int, seconds: float, uniform_load: bool = False) -> dict:
+    """The tallies' part of a run's JSON record (with ``uniform_load`` and field tallies,
+    the mid-layer stress ratio ``stress_ratio_mid`` and its error)."""
     d = result
     unsettled = d["unsettled"].astype(bool) if "unsettled" in d else np.zeros(samples, bool)
     out = {  # an unsettled network is scored as it stands, with chains still pending, so
@@ -380,6 +410,9 @@ def summarize(result: dict, samples: int, seconds: float) -> dict:
     for key in ("unsettled", "order_differs", "retried"):
         if key in d:
             out[key] = int(np.sum(d[key]))
+    if "mid_sigma" in d and uniform_load:
+        est = stress_ratio_mid(d)
+        out["stress_ratio_mid"], out["stress_ratio_mid_error"] = est.mean, est.error
     if np.any(unsettled):
         out["ledger_residual_unsettled"] = float(np.max(d["ledger_residual"][unsettled]))
         if "bottom_integral" in d and np.sum(~unsettled) > 1:

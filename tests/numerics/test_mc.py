@@ -39,7 +39,7 @@ def frozen(h=60.0, **effects):
     ({"effects": {"branching": "sample"}}, "effects.branching"),
     ({"source": {"kind": "uniform", "spacing": 5000.0}}, "source.spacing"),
     ({"effects": {"small_forces": "roulette"}}, "effects.small_forces"),
-    ({"geometry": {"sides": "periodic"}}, "geometry.sides"),
+    ({"geometry": {"sides": "open"}}, "geometry.sides"),
     ({"tallies": {"fields": True, "field_cells": [0, 5]}}, "tallies.field_cells"),
 ])
 def test_scene_errors(data, word):
@@ -236,3 +236,93 @@ def test_dask_executor():
         a = run(s, 9000, seed=5, chunk=4096, executor=client.get_executor())
     b = run(s, 9000, seed=5, chunk=8192)
     np.testing.assert_array_equal(a.data["bottom_integral"], b.data["bottom_integral"])
+
+
+# frozen media with periodic sides --------------------------------------------------
+def periodic_frozen(h=60.0, w=120.0, tallies=None):
+    return from_dict({"geometry": {"width": w, "height": h, "sides": "periodic"},
+                      "source": {"kind": "uniform", "spacing": 4.0},
+                      "effects": {"merging": True, "small_forces": "cutoff", "cutoff": 1e-4},
+                      "tallies": {"fields": True, "field_cells": [1, 6]} | (tallies or {})}, "periodic-frozen")
+
+
+def test_periodic_rsa_has_no_overlap_across_the_seam():
+    from chainsplit.numerics.mc.defects import place_defects
+    w = 20.0
+    d = place_defects(np.random.default_rng(4), w, 30.0, 0.12, 1.0, periodic=True)   # coverage 0.38
+    dx = d[:, None, 0] - d[None, :, 0]
+    dx -= 2 * w * np.round(dx / (2 * w))
+    r = np.hypot(dx, d[:, None, 1] - d[None, :, 1]) + np.eye(len(d)) * 10
+    assert len(d) > 100 and r.min() >= 2.0 - 1e-12
+    plain = place_defects(np.random.default_rng(4), w, 30.0, 0.12, 1.0)
+    dxp = plain[:, None, 0] - plain[None, :, 0]
+    dxp -= 2 * w * np.round(dxp / (2 * w))
+    rp = np.hypot(dxp, plain[:, None, 1] - plain[None, :, 1]) + np.eye(len(plain)) * 10
+    assert rp.min() < 2.0   # without the periodic test, discs do overlap across the seam
+
+
+def test_periodic_ray_cast_equals_a_cast_in_the_tiled_medium():
+    # the periodic box against an absorbing box three periods wide holding three copies of
+    # the discs: a ray from the middle copy must meet the same disc at the same distance
+    # (or reach the same top/bottom wall) while it stays within the middle three periods
+    from chainsplit.numerics.mc.defects import Medium, place_defects, ray_cast
+    from chainsplit.numerics.mc.geometry import Box
+    w, h = 15.0, 40.0
+    rng = np.random.default_rng(9)
+    d = place_defects(rng, w, h, 0.05, 1.0, periodic=True)
+    m = d.shape[0]
+    per = Medium.build(d, 1.0, Box(2, w, h, True), np.zeros((8, m)))
+    tiles = np.concatenate([d + [s * 2 * w, 0.0] for s in (-1, 0, 1)])
+    big = Medium.build(tiles, 1.0, Box(2, 3 * w, h, False), np.zeros((8, 3 * m)))
+    checked = 0
+    for _ in range(400):
+        o = rng.uniform([-w, 0.0], [w, h])
+        ang = rng.uniform(-np.pi, np.pi)
+        nx_, nz_ = np.sin(ang), np.cos(ang)
+        j, te, tw, wall = ray_cast(per, o[0], o[1], nx_, nz_, -1.0, -1)
+        jb, teb, twb, wallb = ray_cast(big, o[0], o[1], nx_, nz_, -1.0, -1)
+        t_end = te if j >= 0 else tw
+        if abs(o[0] + t_end * nx_) > 3 * w - 1e-9:
+            continue   # beyond the tiled copies: the two media differ there
+        checked += 1
+        assert (j >= 0) == (jb >= 0)
+        if j >= 0:
+            assert j == jb % m and te == pytest.approx(teb, abs=1e-9)
+        else:
+            assert wall == wallb and tw == pytest.approx(twb, abs=1e-9)
+    assert checked > 300
+
+
+def test_periodic_frozen_run_closes_its_ledger_and_crosses_the_seam():
+    r = run(periodic_frozen(tallies={"network": True}), 6, seed=5)
+    sm = r.summary()
+    assert sm["unsettled"] == 0 and sm["ledger_residual"] < 1e-12
+    assert r.wall_force("left").mean.tolist() == [0.0, 0.0] and r.wall_force("right").mean.tolist() == [0.0, 0.0]
+    ch = r.network()["chains"]
+    assert np.any(np.abs(ch["x1"]) > 60.0)            # segments drawn across the seam
+    prof = r.profile()
+    assert np.all(np.isfinite(prof["G"])) and prof["x"].min() > -60 and prof["x"].max() < 60
+    # sigma_zz is the vertical force per unit width: F / 2w in every slab (force balance at
+    # every node), up to what the cutoff drops and upward chains take to the top (below 1 %
+    # here); the track-length tally scores one random point per segment: 4 standard errors
+    zz = r.field("sigma_zz")
+    assert np.all(np.abs(zz.mean[:, 0] - 1 / 120) < 4 * zz.error[:, 0] + 0.01 / 120), (zz.mean, zz.error)
+    # the mid-layer ratio (per-sample sums) against the field tally's means (another path):
+    # of six slabs, the two whose centres lie in [0.4 h, 0.6 h]
+    est = r.stress_ratio_mid()
+    xx = r.field("sigma_xx").mean[:, 0]
+    assert "stress_ratio_mid" in sm and np.isfinite(est.error) and est.error > 0
+    assert est.mean == pytest.approx(xx[[2, 3]].sum() / zz.mean[[2, 3], 0].sum(), rel=1e-9)
+
+
+def test_depth_order_reaches_a_settled_network_with_fewer_updates():
+    fifo = run(frozen(h=60.0), 12, seed=8)
+    s = frozen(h=60.0)
+    s.effects.order = "depth"
+    depth = run(s, 12, seed=8)
+    assert depth.summary()["unsettled"] == 0 and depth.summary()["ledger_residual"] < 1e-12
+    same = np.isclose(fifo.data["bottom_integral"], depth.data["bottom_integral"], rtol=0, atol=1e-12)
+    assert same.sum() >= 8   # the fixed point is not always unique: most samples reach the same one
+    assert depth.data["events"].sum() < fifo.data["events"].sum()
+    with pytest.raises(SceneError, match="effects.order"):
+        frozen(order="random")

@@ -1,0 +1,79 @@
+"""What merging does to a frozen network, per sample (``tallies.merging_stats = true``).
+
+The numbers a kinetic theory with merging has to reproduce, against depth (the depth
+slabs are the rows of ``tallies.field_cells``):
+
+* ``ms_crossing``: chains crossing each slab's mid-plane, per unit width, and
+  ``ms_force``: the force they carry (so the mean force per chain is their ratio);
+* ``ms_split``, ``ms_merge``: defects in each slab that split (one incoming chain: Psi)
+  and that merge (two or more: Y), per unit area;
+* ``ms_incoming``: merging defects by their number of incoming chains (2, 3, ..., 7 or more);
+* ``ms_angle_number``, ``ms_angle_force``: the direction of the chains crossing the
+  mid-depth plane (angle to the vertical in [-pi, pi], 36 bins), by number and by force;
+* ``ms_bottom_f``: the forces of the chains reaching the bottom, as a histogram of
+  log10(f / <f>) in 40 bins over [-6, 2] (the q-model predicts an exponential tail of
+  P(f); a power law or a faster fall shows here).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["ANGLE_BINS", "FORCE_EDGES", "KEYS", "sample_stats", "summarize"]
+
+ANGLE_BINS = 36
+FORCE_EDGES = np.linspace(-6.0, 2.0, 41)
+MAX_INCOMING = 7
+KEYS = ("ms_crossing", "ms_force", "ms_split", "ms_merge", "ms_incoming", "ms_angle_number", "ms_angle_force",
+        "ms_bottom_f")
+
+
+def sample_stats(chains: np.ndarray, defects: np.ndarray, n_in: np.ndarray, width: float, height: float,
+                 slabs: int, bottom_wall: int) -> dict:
+    """One sample's statistics (see the module docstring).
+
+    Parameters
+    ----------
+    chains : (n, 9) alive chains, columns ``frozen.CHAIN_COLUMNS`` (segments unwrapped)
+    defects : (m, 2) centres;  n_in : (m,) incoming chains per defect
+    width, height : the box (2w, h);  slabs : depth slabs;  bottom_wall : target code of the bottom
+    """
+    z0, z1 = chains[:, 6], chains[:, 8]
+    f = chains[:, 2]
+    planes = (np.arange(slabs) + 0.5) * height / slabs
+    lo, hi = np.minimum(z0, z1), np.maximum(z0, z1)
+    cross = (lo[None, :] < planes[:, None]) & (hi[None, :] >= planes[:, None])
+    out = {"ms_crossing": cross.sum(axis=1) / width, "ms_force": (cross * f).sum(axis=1) / width}
+    iz = np.clip((defects[:, 1] / height * slabs).astype(int), 0, slabs - 1)
+    area = width * height / slabs
+    out["ms_split"] = np.bincount(iz[n_in == 1], minlength=slabs) / area
+    out["ms_merge"] = np.bincount(iz[n_in >= 2], minlength=slabs) / area
+    k = np.clip(n_in[n_in >= 2], 2, MAX_INCOMING) - 2
+    out["ms_incoming"] = np.bincount(k, minlength=MAX_INCOMING - 1).astype(float)
+    mid = cross[slabs // 2]
+    ang = np.arctan2(chains[mid, 3], chains[mid, 4])
+    edges = np.linspace(-np.pi, np.pi, ANGLE_BINS + 1)
+    out["ms_angle_number"] = np.histogram(ang, edges)[0].astype(float)
+    out["ms_angle_force"] = np.histogram(ang, edges, weights=f[mid])[0]
+    fb = f[chains[:, 1] == bottom_wall]
+    if fb.size:
+        out["ms_bottom_f"] = np.histogram(np.log10(fb / fb.mean()), FORCE_EDGES)[0].astype(float)
+    else:
+        out["ms_bottom_f"] = np.zeros(FORCE_EDGES.size - 1)
+    return out
+
+
+def summarize(result: dict) -> dict:
+    """The JSON part: per-slab means and a few headline numbers."""
+    if "ms_crossing" not in result:
+        return {}
+    c, fo = result["ms_crossing"].mean(axis=0), result["ms_force"].mean(axis=0)
+    sp_, mg = result["ms_split"].mean(axis=0), result["ms_merge"].mean(axis=0)
+    inc = result["ms_incoming"].sum(axis=0)
+    return {"merging": {
+        "chains_per_width": [float(v) for v in c],
+        "mean_force_per_chain": [float(v) for v in fo / np.where(c > 0, c, np.nan)],
+        "merge_fraction": [float(v) for v in mg / np.where(sp_ + mg > 0, sp_ + mg, np.nan)],
+        "incoming_at_merges": {str(k + 2) + ("+" if k + 2 == MAX_INCOMING else ""): int(v) for k, v in enumerate(inc)},
+        "bottom_force_histogram_log10_edges": [float(v) for v in FORCE_EDGES],
+        "bottom_force_histogram": [int(v) for v in result["ms_bottom_f"].sum(axis=0)],
+    }}

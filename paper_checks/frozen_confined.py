@@ -1,0 +1,182 @@
+"""The paper's central claim on the paper's own model: nu of the frozen network in a confined layer.
+
+The frozen Psi-Y network with merging (the model the paper simulates) in a layer with
+periodic sides under a uniform load: by symmetry its mean stress depends on the depth z
+alone, and if the network behaved like the derived elastic medium, sigma_xx / sigma_zz
+would reach the confined ratio Lambda / (Lambda + 2M) (= nu in 2-D) in the bulk, as the
+annealed medium's does (``nu_layer``).  Here it is measured against depth, with errors
+from the samples, beside:
+
+* the derived nu(theta_M) (the P1 closure of the linear Boltzmann equation);
+* the exact solution of that linear equation at the same depth (the annealed medium,
+  ``numerics.transport``), where the layer is still subcritical.
+
+The verdict is a measurement: where the ratio is read (three depth windows), whether it
+has a plateau (the three windows agree within 3 combined standard errors) and at what
+value, and its distance from nu.  In the full run the laws and angles the paper's
+procedure cannot settle are reported with their unsettled counts.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from chainsplit.numerics.mc.scene import from_dict
+from chainsplit.numerics.poisson import confined_ratio
+from chainsplit.numerics.transport import SupercriticalError, transport
+
+from .common import Check, plt
+from .simulations import Context
+
+#: (law, theta_M, h, samples); the quick run reads the paper's rule at 30 deg only
+CASES_QUICK = (("independent-angles", "30deg", 400.0, 24),)
+CASES_FULL = (("independent-angles", "30deg", 400.0, 200), ("symmetric-uniform-angle", "30deg", 400.0, 200))
+#: where the paper's procedure does not settle: a few samples with a small work cap, to count
+UNSETTLED_FULL = (("independent-angles", "45deg", 200.0, 6), ("independent-angles", "60deg", 200.0, 6))
+SLABS = 20
+WINDOWS = ((0.2, 0.4), (0.4, 0.6), (0.6, 0.8))
+SEED = 4100
+
+
+def scene(law: str, theta: str, h: float, max_events: int = 2_000_000):
+    return from_dict({"geometry": {"width": 500.0, "height": h, "sides": "periodic"},
+                      "source": {"kind": "uniform", "spacing": 4.0},
+                      "splitting": {"law": law, "theta_max": theta},
+                      "effects": {"merging": True, "small_forces": "cutoff", "cutoff": 1e-5,
+                                  "max_events": max_events},
+                      "tallies": {"fields": True, "field_cells": [1, SLABS], "bottom_bins": 50,
+                                  "merging_stats": True}}, "confined-frozen")
+
+
+def annealed_scene(law: str, theta: str, h: float):
+    """The same layer filled with the annealed medium (the linear Boltzmann equation)."""
+    return from_dict({"geometry": {"width": 500.0, "height": h, "sides": "periodic"}, "source": {"kind": "uniform"},
+                      "medium": {"kind": "annealed", "defect_density": 0.028},
+                      "splitting": {"law": law, "theta_max": theta},
+                      "effects": {"merging": False, "small_forces": "none", "cutoff": 0.0}}, "confined-annealed")
+
+
+def windows(r, h: float):
+    """sigma_xx / sigma_zz in each depth window: (means, errors); the error of each sigma
+    from the samples, combined as if independent (conservative: they are positively
+    correlated within a sample)."""
+    xx, zz = r.field("sigma_xx"), r.field("sigma_zz")
+    z = (np.arange(SLABS) + 0.5) / SLABS
+    out = []
+    for lo, hi in WINDOWS:
+        sel = (z >= lo) & (z <= hi)
+        a, b = xx.mean[sel, 0].sum(), zz.mean[sel, 0].sum()
+        ea, eb = math.sqrt(np.sum(xx.error[sel, 0] ** 2)), math.sqrt(np.sum(zz.error[sel, 0] ** 2))
+        out.append((a / b, a / b * math.hypot(ea / a, eb / b)))
+    return np.array(out)
+
+
+def merging_row(r, law: str, theta: str, h: float, n: int) -> Check:
+    """What merging does in this layer: chain density and force against depth, the merged
+    fraction, incoming counts, and the tail of P(f) at the bottom."""
+    d = r.data
+    c, fo = d["ms_crossing"], d["ms_force"]
+    top, mid, deep = slice(0, SLABS // 5), slice(2 * SLABS // 5, 3 * SLABS // 5), slice(4 * SLABS // 5, SLABS)
+
+    def mean_se(a, sl):
+        v = a[:, sl].mean(axis=1)
+        return v.mean(), v.std(ddof=1) / math.sqrt(v.size)
+    (c_mid, e_mid), (c_deep, e_deep) = mean_se(c, mid), mean_se(c, deep)
+    f_mid = fo[:, mid].sum() / c[:, mid].sum()
+    f_deep = fo[:, deep].sum() / c[:, deep].sum()
+    sp_, mg = d["ms_split"].sum(axis=0), d["ms_merge"].sum(axis=0)
+    frac = float(mg[mid].sum() / (sp_[mid].sum() + mg[mid].sum()))
+    inc = d["ms_incoming"].sum(axis=0)
+    inc_txt = ", ".join(f"{k + 2}{'+' if k == inc.size - 1 else ''}: {v / inc.sum():.1%}" for k, v in enumerate(inc))
+    # P(f) at the bottom above the mean: the slope of ln P against f/<f> (an exponential
+    # tail is a straight line)
+    from chainsplit.numerics.mc.network_stats import FORCE_EDGES
+    hist = d["ms_bottom_f"].sum(axis=0)
+    x = 10 ** ((FORCE_EDGES[1:] + FORCE_EDGES[:-1]) / 2)
+    dens = hist / np.diff(10 ** FORCE_EDGES)
+    sel = (x > 1) & (hist >= 5)
+    slope = float(np.polyfit(x[sel], np.log(dens[sel]), 1)[0]) if sel.sum() >= 3 else float("nan")
+    steady = abs(c_mid - c_deep) < 3 * math.hypot(e_mid, e_deep)
+    return Check(
+        f"frozen network, confined layer: what merging does ({law}, {theta}, h={h:g})",
+        "(numbers for a kinetic theory with merging; the paper gives none)", "", c_deep, e_deep, "MEASURED",
+        "steady if the chain density in 0.4-0.6 h and 0.8-1.0 h agree within 3 standard errors",
+        f"chains per unit width {c[:, top].mean():.4f} (top fifth), {c_mid:.4f} +- {e_mid:.4f} (middle), "
+        f"{c_deep:.4f} +- {e_deep:.4f} (bottom fifth): {'steady' if steady else 'not steady'}; mean force per "
+        f"chain {f_mid:.5f} (middle), {f_deep:.5f} (bottom fifth); defects in the middle fifth that merge (Y) "
+        f"{frac:.1%} of those with incoming chains; incoming chains at merging defects {inc_txt}; P(f) of the "
+        f"chains reaching the bottom above the mean: ln P falls with slope {slope:.2f} per <f> "
+        f"(an exponential tail exp(-f/f0) has f0/<f> = {-1 / slope if slope < 0 else float('nan'):.2f}); "
+        f"{int(hist.sum())} chains from {n} samples")
+
+
+def run(ctx: Context) -> list[Check]:
+    cases = CASES_QUICK if ctx.quick else CASES_FULL
+    p = plt()
+    fig, ax = p.subplots(figsize=(7, 4.5))
+    checks = []
+    for k, (law, theta, h, n) in enumerate(cases):
+        sc = scene(law, theta, h)
+        lam = sc.mean_free_path
+        r = ctx.runs.run(sc, n, SEED + k, workers=2)
+        sm = r.summary()
+        nu = float(confined_ratio(law, theta, 2))
+        xx, zz = r.field("sigma_xx"), r.field("sigma_zz")
+        z = (np.arange(SLABS) + 0.5) * h / SLABS
+        ratio = xx.mean[:, 0] / zz.mean[:, 0]
+        err = ratio * np.hypot(xx.error[:, 0] / xx.mean[:, 0], zz.error[:, 0] / zz.mean[:, 0])
+        win = windows(r, h)
+        mid = r.stress_ratio_mid()
+        spread = max(abs(win[i, 0] - win[j, 0]) / math.hypot(win[i, 1], win[j, 1])
+                     for i in range(3) for j in range(i + 1, 3))
+        plateau = spread < 3
+        line = ax.errorbar(z / lam, ratio, err, fmt="o", ms=3,
+                           label=f"frozen, {law}, {theta}: {n} samples ({sm.get('unsettled', 0)} unsettled)")
+        try:
+            ex = transport(annealed_scene(law, theta, h))
+            ex_mid = float(np.mean((ex.sigma_xx / ex.sigma_zz)[np.abs(ex.z - h / 2) <= h / 10]))
+            ex_txt = (f"exact linear transport (the annealed medium) at the same depth: mid-layer {ex_mid:.4f} "
+                      f"(k = {ex.k:.4f})")
+            ax.plot(ex.z / lam, ex.sigma_xx / ex.sigma_zz, "-", color=line[0].get_color(), lw=1)
+        except SupercriticalError as e:
+            ex_txt = f"the annealed medium is supercritical at this depth ({e})"
+        ax.axhline(nu, color=line[0].get_color(), ls="--", lw=0.8)
+        where = ", ".join(f"{lo:.1f}-{hi:.1f} h: {m:.4f} +- {e:.4f}" for (lo, hi), (m, e) in zip(WINDOWS, win))
+        found = (f"a plateau at {win[1, 0]:.4f} +- {win[1, 1]:.4f}" if plateau else
+                 f"no plateau: the ratio still changes with depth (windows differ by {spread:.1f} standard errors)")
+        checks.append(Check(
+            f"frozen network, confined layer: sigma_xx/sigma_zz against nu ({law}, {theta}, h={h:g})",
+            "large-scale pseudo-elastic behaviour with the Poisson ratio nu(theta_M), on the paper's own model "
+            "(frozen defects with merging)", f"{nu:.4f} (derived nu = confined ratio in 2-D)", mid.mean, mid.error,
+            "MEASURED",
+            "plateau if the three depth windows agree within 3 combined standard errors; the mid-layer ratio "
+            "against nu is a measured deviation",
+            f"{found}; windows {where}; mid-layer minus nu {mid.mean - nu:+.4f} ({(mid.mean - nu) / nu:+.0%}); "
+            f"{ex_txt}. Periodic 2w = 500, uniform load (a comb 4 apart), h = {h:g} = {h / lam:.1f} lambda, "
+            f"cutoff 1e-5, FIFO settle, {n} samples (seed {SEED + k}), {sm.get('unsettled', 0)} unsettled "
+            f"(scored as they stand), bottom integral {sm['bottom_integral']:.4f}"))
+        checks.append(merging_row(r, law, theta, h, n))
+    if not ctx.quick:
+        for law, theta, h, n in UNSETTLED_FULL:
+            r = ctx.runs.run(scene(law, theta, h, max_events=400_000), n, SEED + 50, workers=2)
+            sm = r.summary()
+            checks.append(Check(
+                f"frozen network, confined layer: does the paper's procedure settle? ({law}, {theta}, h={h:g})",
+                "the Psi-Y update procedure reaches a steady network", "every sample settles",
+                sm.get("unsettled", 0), 0, "MEASURED", "unsettled samples out of those run (work cap 400 000 "
+                "node updates, 2 shuffled retries)",
+                f"{sm.get('unsettled', 0)} of {n} unsettled; no ratio is read where the network does not exist"))
+    ax.axhline(1.0, color="k", lw=0.6)
+    ax.set_xlabel("depth z / lambda")
+    ax.set_ylabel("sigma_xx / sigma_zz")
+    ax.set_title("Frozen network with merging, confined layer (dashed: derived nu; line: exact linear transport)",
+                 fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    path = ctx.out / "frozen_confined.png"
+    fig.savefig(path, dpi=150, bbox_inches="tight")
+    p.close(fig)
+    for c in checks:
+        c.figures = [path]
+    return checks
