@@ -138,10 +138,11 @@ def run(ctx: Context) -> list[Check]:
             ex_mid = float(np.mean((ex.sigma_xx / ex.sigma_zz)[np.abs(ex.z - h / 2) <= h / 10]))
             ex_txt = (f"exact linear transport (the annealed medium) at the same depth: mid-layer {ex_mid:.4f} "
                       f"(k = {ex.k:.4f})")
-            ax.plot(ex.z / lam, ex.sigma_xx / ex.sigma_zz, "-", color=line[0].get_color(), lw=1)
+            ax.plot(ex.z / lam, ex.sigma_xx / ex.sigma_zz, "-", color=line[0].get_color(), lw=1,
+                    label=f"exact linear transport, annealed medium (k = {ex.k:.3f})")
         except SupercriticalError as e:
             ex_txt = f"the annealed medium is supercritical at this depth ({e})"
-        ax.axhline(nu, color=line[0].get_color(), ls="--", lw=0.8)
+        ax.axhline(nu, color=line[0].get_color(), ls="--", lw=0.8, label=f"derived nu = {nu:.3f}")
         where = ", ".join(f"{lo:.1f}-{hi:.1f} h: {m:.4f} +- {e:.4f}" for (lo, hi), (m, e) in zip(WINDOWS, win))
         found = (f"a plateau at {win[1, 0]:.4f} +- {win[1, 1]:.4f}" if plateau else
                  f"no plateau: the ratio still changes with depth (windows differ by {spread:.1f} standard errors)")
@@ -168,7 +169,7 @@ def run(ctx: Context) -> list[Check]:
                 "node updates, 2 shuffled retries)",
                 f"{sm.get('unsettled', 0)} of {n} unsettled; no ratio is read where the network does not exist"))
     ax.axhline(1.0, color="k", lw=0.6)
-    ax.set_xlabel("depth z / lambda")
+    ax.set_xlabel(f"depth z / lambda (lambda = {1 / (2 * 0.028):.1f} a)")
     ax.set_ylabel("sigma_xx / sigma_zz")
     ax.set_title("Frozen network with merging, confined layer (dashed: derived nu; line: exact linear transport)",
                  fontsize=9)
