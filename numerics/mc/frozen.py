@@ -37,8 +37,8 @@ import numpy as np
 
 from ..jit import kernel
 from ..sampling import W1, W2, child_dirs
-from .defects import GIVEN_UP, Medium, place_defects, ray_cast
 from . import network_stats
+from .defects import GIVEN_UP, Medium, place_defects, ray_cast
 from .geometry import BOTTOM, Box, source_chains
 from .scene import Scene
 from .tallies import ChunkTally
@@ -56,8 +56,6 @@ ORIGIN, TARGET, PARENT = range(3)
 F, NX, NZ, X0, Z0, X1, Z1 = range(7)
 # the scalar state of a settle (an int64 array, so that the helpers can update it)
 N_CHAINS, Q_HEAD, Q_LEN, STAMP, OVERFLOW, BY_DEPTH = range(6)
-#: processing orders of ``effects.order``
-ORDERS = ("fifo", "depth")
 
 #: columns of :meth:`Network.chains` (and of the ``network_chains`` tally)
 CHAIN_COLUMNS = ("origin", "target", "force", "nx", "nz", "x0", "z0", "x1", "z1")
