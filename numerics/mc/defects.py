@@ -25,16 +25,24 @@ __all__ = ["GIVEN_UP", "Grid", "MAX_WRAPS", "Medium", "place_defects", "ray_cast
 
 
 def place_defects(rng: np.random.Generator, half_width: float, height: float, density: float,
-                  radius: float, periodic: bool = False) -> np.ndarray:
+                  radius: float, periodic: bool = False, inside: bool = False) -> np.ndarray:
     """Random sequential addition of non-overlapping discs, centres in the box.
 
     The number of discs is Poisson(density * area); candidates that overlap an already
     placed disc are rejected and redrawn.  With ``periodic`` sides overlap is tested
-    across the seam too.  Returns the centres, shape (n, 2).
+    across the seam too.  With ``inside`` the discs lie wholly in the box (centres at
+    least a from every wall; the sides only when they are not periodic), at the same
+    density.  Returns the centres, shape (n, 2).
     """
-    area = 2 * half_width * height
-    n = rng.poisson(density * area)
-    return _rsa(rng.random((4 * n + 64, 2)), n, half_width, height, radius, periodic)
+    if not inside:
+        n = rng.poisson(density * 2 * half_width * height)
+        return _rsa(rng.random((4 * n + 64, 2)), n, half_width, height, radius, periodic)
+    w = half_width if periodic else half_width - radius
+    h = height - 2 * radius
+    n = rng.poisson(density * 2 * w * h)
+    out = _rsa(rng.random((4 * n + 64, 2)), n, w, h, radius, periodic)
+    out[:, 1] += radius
+    return out
 
 
 @kernel

@@ -55,7 +55,7 @@ DROPPED = -10
 ORIGIN, TARGET, PARENT = range(3)
 F, NX, NZ, X0, Z0, X1, Z1 = range(7)
 # the scalar state of a settle (an int64 array, so that the helpers can update it)
-N_CHAINS, Q_HEAD, Q_LEN, STAMP, OVERFLOW, BY_DEPTH = range(6)
+N_CHAINS, Q_HEAD, Q_LEN, STAMP, OVERFLOW, BY_DEPTH, START_IGNORE = range(7)
 
 #: columns of :meth:`Network.chains` (and of the ``network_chains`` tally)
 CHAIN_COLUMNS = ("origin", "target", "force", "nx", "nz", "x0", "z0", "x1", "z1")
@@ -134,7 +134,8 @@ class Network:
             # a retry (order_rng) is always a shuffled first-in-first-out order: the depth
             # order is deterministic and would only repeat itself
             by_depth = self.scene.effects.order == "depth" and order_rng is None
-            net = _new_net(self.m, self._capacity, self.medium.pz, by_depth)
+            net = _new_net(self.m, self._capacity, self.medium.pz, by_depth,
+                           self.scene.effects.start_in_disc == "ignore")
             status, events = _settle(self.medium, net, self.source, self.fc, self.merging,
                                      self.scene.effects.max_events, seed)
             if status != FULL:
@@ -154,9 +155,9 @@ class Network:
         return np.minimum(self._state.n_in, 2)
 
 
-def _new_net(m: int, capacity: int, depth: np.ndarray, by_depth: bool) -> Net:
-    st = np.zeros(6, np.int64)
-    st[BY_DEPTH] = by_depth
+def _new_net(m: int, capacity: int, depth: np.ndarray, by_depth: bool, start_ignore: bool = False) -> Net:
+    st = np.zeros(7, np.int64)
+    st[BY_DEPTH], st[START_IGNORE] = by_depth, start_ignore
     return Net(ci=np.empty((capacity, 3), np.int64), cf=np.empty((capacity, 7)),
                alive=np.zeros(capacity, np.bool_), in_next=np.empty(capacity, np.int64),
                in_prev=np.empty(capacity, np.int64), out_next=np.empty(capacity, np.int64),
@@ -270,7 +271,9 @@ def _emit(med, net, origin, ox, oz, f, nx_, nz_, parent, fc, merging):  # pragma
         ci[cid, TARGET] = DROPPED
         cf[cid, X1], cf[cid, Z1] = ox, oz
         return
-    tmin = -1.0
+    # entry points count from -1 (a chain starting inside a disc ahead of it hits it) or,
+    # with start_in_disc = 'ignore', from 0 (only discs entered after the start)
+    tmin = 0.0 if st[START_IGNORE] else -1.0
     while True:
         j, te, tw, wall = ray_cast(med, ox, oz, nx_, nz_, tmin, origin)
         if j < 0:
@@ -446,7 +449,7 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
     for k in range(n_samples):
         rng = rngs[k]
         defects = place_defects(rng, box.half_width, box.height, scene.medium.defect_density,
-                                scene.medium.defect_radius, box.periodic)
+                                scene.medium.defect_radius, box.periodic, scene.medium.discs == "inside")
         net = Network(scene, rng, defects)
         ok, events = net.settle()
         tries = 0

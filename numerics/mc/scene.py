@@ -50,6 +50,7 @@ class Medium:
     defect_density: float = 0.028
     defect_radius: float = 1.0
     mean_free_path: float | None = None   # annealed; default 1/(2 a rho) (2-D), 1/(pi a^2 rho) (3-D)
+    discs: str = "straddle"       # frozen: centres anywhere in the box ('straddle') or discs wholly 'inside'
 
 
 @dataclass
@@ -68,6 +69,7 @@ class Effects:
     max_events: int = 2_000_000   # work cap per sample (collisions or defect updates)
     retries: int = 2              # frozen: reorders tried when a sample does not settle
     order: str = "fifo"           # frozen: processing order of the settle, 'fifo' or 'depth'
+    start_in_disc: str = "hit"    # frozen: a source chain starting inside a disc 'hit's it or 'ignore's it
 
 
 @dataclass
@@ -238,6 +240,10 @@ def validate(s: Scene) -> None:
     if not isinstance(e.max_events, int) or not 100 <= e.max_events <= 20_000_000:
         # a frozen sample keeps every chain it ever made, about 250 bytes per update
         _fail("effects.max_events", e.max_events, "an integer in [100, 20000000] (memory grows with it)")
+    if m.discs not in ("straddle", "inside"):
+        _fail("medium.discs", m.discs, "'straddle' (centres anywhere in the box) or 'inside' (whole discs in it)")
+    if e.start_in_disc not in ("hit", "ignore"):
+        _fail("effects.start_in_disc", e.start_in_disc, "'hit' or 'ignore'")
     if e.order not in ("fifo", "depth"):
         _fail("effects.order", e.order, "'fifo' (first in, first out) or 'depth' (shallowest defect first)")
     if not isinstance(e.retries, int) or e.retries < 0:

@@ -326,3 +326,32 @@ def test_depth_order_reaches_a_settled_network_with_fewer_updates():
     assert depth.data["events"].sum() < fifo.data["events"].sum()
     with pytest.raises(SceneError, match="effects.order"):
         frozen(order="random")
+
+
+# conventions the paper leaves open -----------------------------------------------
+def test_discs_inside_keep_a_radius_from_every_wall():
+    from chainsplit.numerics.mc.defects import place_defects
+    d = place_defects(np.random.default_rng(3), 30.0, 40.0, 0.05, 1.5, inside=True)
+    assert d[:, 0].min() >= -30 + 1.5 and d[:, 0].max() <= 30 - 1.5
+    assert d[:, 1].min() >= 1.5 and d[:, 1].max() <= 40 - 1.5
+    # the same density: 0.05 per unit area of the box the centres may occupy (Poisson count)
+    expect = 0.05 * 57 * 37
+    assert abs(len(d) - expect) < 4 * math.sqrt(expect)
+    p = place_defects(np.random.default_rng(3), 30.0, 40.0, 0.05, 1.5, periodic=True, inside=True)
+    assert p[:, 1].min() >= 1.5 and p[:, 0].min() < -28.5   # the sides are no walls when periodic
+
+
+@pytest.mark.parametrize("rule,hit", [("hit", True), ("ignore", False)])
+def test_a_source_chain_starting_inside_a_disc(rule, hit):
+    from chainsplit.numerics.mc.frozen import C_ORIGIN, C_TARGET, Network
+    s = from_dict({"geometry": {"width": 40.0, "height": 20.0}, "source": {"kind": "vertical"},
+                   "effects": {"merging": True, "small_forces": "cutoff", "cutoff": 1e-4, "start_in_disc": rule}})
+    # one disc whose centre is 0.5 below the source point (0, 0): the chain starts inside it
+    net = Network(s, np.random.default_rng(0), np.array([[0.0, 0.5], [0.0, 10.0]]))
+    ok, _ = net.settle()
+    ch = net.chains()
+    first = ch[ch[:, C_ORIGIN] == net.src]
+    assert ok and first.shape[0] == 1
+    assert (first[0, C_TARGET] == 0) == hit
+    if not hit:
+        assert first[0, C_TARGET] == 1   # it goes on to the next disc below

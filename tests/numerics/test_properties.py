@@ -210,12 +210,15 @@ def test_random_planar_laws(c, deg, seed):
     _check_law(planar_law("random", density), f"{deg}deg", 2, np.random.default_rng(seed))
 
 
+FAMILIES = [(name, dim) for name in sorted(LAWS) for dim in (2, 3)
+            if LAWS[name].max_dim is None or dim <= LAWS[name].max_dim]
+
+
 @settings(max_examples=examples(30))
-@given(st.sampled_from(sorted(LAWS)), st.sampled_from([2, 3]), st.floats(0.01, 1.5), st.floats(0.01, 1.5))
-def test_nu_increases_with_theta_max_for_the_built_in_families(name, dim, t1, t2):
-    assume(abs(t1 - t2) > 1e-3)
+@given(st.sampled_from(FAMILIES), st.floats(0.01, 1.4), st.floats(1e-3, 0.17))
+def test_nu_increases_with_theta_max_for_the_built_in_families(family, lo, gap):
+    name, dim = family
     law = get_law(name)
-    assume(law.max_dim is None or dim <= law.max_dim)
-    lo, hi = sorted((t1, t2))
+    hi = lo + gap   # below pi/2
     v = nu_curve(law, np.array([lo, hi]), dim)
     assert v[1] > v[0], (name, dim, lo, hi, v)
