@@ -69,6 +69,21 @@ def mc_bench(quick: bool = False) -> dict:
         t, _ = _timed(load("fig4", ["geometry.height=200"] + extra), 16, repeats=1)
         out[f"frozen_h200_{label}_seconds_per_sample"] = t / 16
     out["frozen_h200_seconds_per_sample"] = per[200]
+    t, _ = _timed(load("fig4", ["geometry.height=200", "effects.order=depth"]), 16, repeats=1)
+    out["frozen_h200_depth_order_seconds_per_sample"] = t / 16
+    # periodic sides (the confined-frozen scene, 30 deg): cost against h at 2w = 500 and
+    # against 2w at h = 100, with the fitted exponents (each over a factor 8)
+    for label, key, values in (("h", "geometry.height", (50, 100, 200, 400)),
+                               ("2w", "geometry.width", (125, 250, 500, 1000))):
+        fixed = ["geometry.height=100"] if label == "2w" else []
+        per = {}
+        for v in values:
+            sc = load("confined-frozen", fixed + [f"{key}={v}", "tallies.fields=false"])
+            t, r = _timed(sc, 8, repeats=1)
+            per[v] = t / 8
+        out[f"periodic_frozen_seconds_per_sample_by_{label}"] = per
+        out[f"periodic_frozen_cost_exponent_in_{label}"] = float(
+            np.polyfit(np.log(list(per)), np.log(list(per.values())), 1)[0])
     if not quick:
         # the paper's Figure 4 workload itself: h = 400, 1000 samples, 2 workers
         t, r = _timed(load("fig4"), 1000, workers=2, repeats=1)
@@ -83,7 +98,8 @@ def write_report(res: dict, path) -> None:
     lines = ["# Monte Carlo throughput (medians, this run)", "", "| measure | value |", "|---|---|"]
     for k, v in res.items():
         if isinstance(v, dict):
-            v = ", ".join(f"h={a}: {b:.3g} s" for a, b in v.items())
+            var = "2w" if k.endswith("_2w") else "h"
+            v = ", ".join(f"{var}={a}: {b:.3g} s" for a, b in v.items())
         elif isinstance(v, float):
             v = f"{v:.4g}"
         lines.append(f"| {k} | {v} |")
