@@ -131,14 +131,28 @@ def cmd_simulate(args) -> int:
     except (SceneError, ValueError) as e:
         raise UsageError(str(e)) from None
     out = Path(args.out) if args.out else Path("results") / "simulate" / scene.name
+    client = None
+    if args.scheduler:
+        try:
+            import distributed
+        except ImportError:
+            raise UsageError("--scheduler needs dask.distributed: pip install 'chainsplit[dask]'") from None
+        try:
+            client = distributed.Client(args.scheduler, timeout="10s")
+        except (OSError, TimeoutError) as e:
+            raise UsageError(f"--scheduler {args.scheduler}: cannot reach the dask scheduler ({e})") from None
     try:
         res = run(scene, args.samples, seed=args.seed, workers=args.workers, out=out,
-                  resume=args.resume, progress=not args.json)
+                  resume=args.resume, progress=not args.json,
+                  executor=client.get_executor() if client else None)
     except ValueError as e:
         raise UsageError(str(e)) from None
     except WorkerLost as e:
         print(f"chainsplit simulate: {e}", file=sys.stderr)
         return 1
+    finally:
+        if client:
+            client.close()
     for i, why in sorted((res.recomputed or {}).items()):
         print(f"chainsplit simulate: --resume: chunk {i} was recomputed from its seed: {why}", file=sys.stderr)
     summary = json.loads((out / "run.json").read_text())
@@ -340,6 +354,9 @@ def build_parser() -> argparse.ArgumentParser:
     sm.add_argument("--workers", type=int, default=1)
     sm.add_argument("--out", default=None, help="folder (default results/simulate/SCENE)")
     sm.add_argument("--resume", action="store_true", help="finish an interrupted run in --out")
+    sm.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="run the chunks on an existing dask cluster (e.g. tcp://host:8786); the chunks are "
+                         "saved by this process, so --out need only be reachable from here")
     sm.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                     help="override a scene value (repeatable)")
     sm.add_argument("--json", action="store_true", help="print the run's JSON record")

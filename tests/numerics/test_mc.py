@@ -229,13 +229,23 @@ def test_cli_simulate_json(tmp_path, capsys):
     assert main(["simulate", "annealed", "--set", "medium.kind=plasma"]) == 2
 
 
-def test_dask_executor():
+def test_dask_cluster_gives_the_local_numbers_bit_for_bit(tmp_path):
+    # a LocalCluster with 2 worker processes, reached as a user reaches a real cluster:
+    # by its scheduler address on the command line; every tally must equal the local run's
     distributed = pytest.importorskip("distributed")
-    s = annealed()
-    with distributed.Client(processes=False, n_workers=1, threads_per_worker=2) as client:
-        a = run(s, 9000, seed=5, chunk=4096, executor=client.get_executor())
-    b = run(s, 9000, seed=5, chunk=8192)
-    np.testing.assert_array_equal(a.data["bottom_integral"], b.data["bottom_integral"])
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        for scene, n, extra in (("annealed", "12000", ["--set", "geometry.height=40"]),
+                                ("fig4", "8", ["--set", "geometry.height=60"])):
+            common = ["simulate", scene, "--samples", n, "--seed", "11", "--json"] + extra
+            assert main(common + ["--scheduler", cluster.scheduler_address, "--out", str(tmp_path / "c")]) == 0
+            assert main(common + ["--out", str(tmp_path / "l")]) == 0
+            with np.load(tmp_path / "c" / "results.npz") as a, np.load(tmp_path / "l" / "results.npz") as b:
+                assert a.files == b.files
+                for k in a.files:
+                    np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    assert main(["simulate", "fig4", "--samples", "2", "--scheduler", "tcp://127.0.0.1:9", "--out",
+                 str(tmp_path / "x")]) == 2
 
 
 # frozen media with periodic sides --------------------------------------------------
