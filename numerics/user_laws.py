@@ -48,15 +48,11 @@ class SamplerError(ValueError):
     """A user's sampler does not draw from its law's density."""
 
 
-def _parse(text: str, what: str, names: dict) -> sp.Expr:
-    return parse_expression(text, what, names)
-
-
 def symmetric_law(name: str, density, description: str = "user-defined symmetric law") -> SymmetricLaw:
     """A user symmetric law from a density of theta (SymPy expression or string in ``theta``
     and optionally ``D``)."""
     names = {"theta": kernel.theta, "D": D_SYM}
-    expr = _parse(density, f"the density of law {name!r}", names) if isinstance(density, str) else density
+    expr = parse_expression(density, f"the density of law {name!r}", names) if isinstance(density, str) else density
     extra = sp.sympify(expr).free_symbols - {kernel.theta, D_SYM}
     if extra:
         raise ValueError(f"density must be an expression in theta (and D), got symbols {extra}")
@@ -74,7 +70,7 @@ def planar_law(name: str, density, sampler=None, description: str = "user-define
         non-uniform density is sampled exactly by rejection (:class:`RejectionSampler`).
     """
     names = {"theta1": kernel.theta1, "theta2": kernel.theta2}
-    expr = _parse(density, f"the density of law {name!r}", names) if isinstance(density, str) else density
+    expr = parse_expression(density, f"the density of law {name!r}", names) if isinstance(density, str) else density
     extra = sp.sympify(expr).free_symbols - {kernel.theta1, kernel.theta2}
     if extra:
         raise ValueError(f"density must be an expression in theta1, theta2, got symbols {extra}")
