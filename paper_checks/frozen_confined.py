@@ -11,7 +11,9 @@ from the samples, beside:
 * the exact solution of that linear equation at the same depth (the annealed medium,
   ``numerics.transport``), where the layer is still subcritical.
 
-The verdict is a measurement: where the ratio is read (three depth windows), whether it
+Samples whose network did not settle are left out of the ratios (their state is not a
+network; they are counted).  The verdict is a measurement: where the ratio is read (three
+depth windows), whether it
 has a plateau (the three windows agree within 3 combined standard errors) and at what
 value, and its distance from nu.  In the full run the laws and angles the paper's
 procedure cannot settle are reported with their unsettled counts.
@@ -58,24 +60,27 @@ def annealed_scene(law: str, theta: str, h: float):
 
 
 def windows(r, h: float):
-    """sigma_xx / sigma_zz in each depth window: (means, errors); the error of each sigma
-    from the samples, combined as if independent (conservative: they are positively
-    correlated within a sample)."""
-    xx, zz = r.field("sigma_xx"), r.field("sigma_zz")
+    """sigma_xx / sigma_zz in each depth window over the settled samples: (means, errors),
+    the errors by the delta method with the samples' covariance."""
+    rows = r.data["row_sigma"][~r.data["unsettled"].astype(bool)]
     z = (np.arange(SLABS) + 0.5) / SLABS
     out = []
     for lo, hi in WINDOWS:
         sel = (z >= lo) & (z <= hi)
-        a, b = xx.mean[sel, 0].sum(), zz.mean[sel, 0].sum()
-        ea, eb = math.sqrt(np.sum(xx.error[sel, 0] ** 2)), math.sqrt(np.sum(zz.error[sel, 0] ** 2))
-        out.append((a / b, a / b * math.hypot(ea / a, eb / b)))
+        a, b = rows[:, 0, sel].sum(axis=1), rows[:, 1, sel].sum(axis=1)
+        ra = a.mean() / b.mean()
+        c = np.cov(a, b, ddof=1)
+        var = (c[0, 0] / a.mean() ** 2 + c[1, 1] / b.mean() ** 2 - 2 * c[0, 1] / (a.mean() * b.mean())) * ra ** 2
+        out.append((ra, math.sqrt(max(var, 0.0) / a.size)))
     return np.array(out)
 
 
 def merging_row(r, law: str, theta: str, h: float, n: int) -> Check:
     """What merging does in this layer: chain density and force against depth, the merged
-    fraction, incoming counts, and the tail of P(f) at the bottom."""
-    d = r.data
+    fraction, incoming counts, and the tail of P(f) at the bottom (settled samples only)."""
+    keep = ~r.data["unsettled"].astype(bool)
+    d = {k: r.data[k][keep] for k in r.data if k.startswith("ms_")}
+    n = int(keep.sum())
     c, fo = d["ms_crossing"], d["ms_force"]
     top, mid, deep = slice(0, SLABS // 5), slice(2 * SLABS // 5, 3 * SLABS // 5), slice(4 * SLABS // 5, SLABS)
 
@@ -122,10 +127,12 @@ def run(ctx: Context) -> list[Check]:
         r = ctx.runs.run(sc, n, SEED + k, workers=2)
         sm = r.summary()
         nu = float(confined_ratio(law, theta, 2))
-        xx, zz = r.field("sigma_xx"), r.field("sigma_zz")
         z = (np.arange(SLABS) + 0.5) * h / SLABS
-        ratio = xx.mean[:, 0] / zz.mean[:, 0]
-        err = ratio * np.hypot(xx.error[:, 0] / xx.mean[:, 0], zz.error[:, 0] / zz.mean[:, 0])
+        rows = r.data["row_sigma"][~r.data["unsettled"].astype(bool)]
+        ratio = rows[:, 0].mean(axis=0) / rows[:, 1].mean(axis=0)
+        # per row, conservatively as if sigma_xx and sigma_zz were independent
+        err = ratio * np.hypot(rows[:, 0].std(axis=0, ddof=1) / rows[:, 0].mean(axis=0),
+                               rows[:, 1].std(axis=0, ddof=1) / rows[:, 1].mean(axis=0)) / math.sqrt(rows.shape[0])
         win = windows(r, h)
         mid = r.stress_ratio_mid()
         spread = max(abs(win[i, 0] - win[j, 0]) / math.hypot(win[i, 1], win[j, 1])
@@ -156,7 +163,7 @@ def run(ctx: Context) -> list[Check]:
             f"{found}; windows {where}; mid-layer minus nu {mid.mean - nu:+.4f} ({(mid.mean - nu) / nu:+.0%}); "
             f"{ex_txt}. Periodic 2w = 500, uniform load (a comb 4 apart), h = {h:g} = {h / lam:.1f} lambda, "
             f"cutoff 1e-5, FIFO settle, {n} samples (seed {SEED + k}), {sm.get('unsettled', 0)} unsettled "
-            f"(scored as they stand), bottom integral {sm['bottom_integral']:.4f}"))
+            f"(left out of every ratio: their state is not a network), bottom integral {sm['bottom_integral']:.4f}"))
         checks.append(merging_row(r, law, theta, h, n))
     if not ctx.quick:
         for law, theta, h, n in UNSETTLED_FULL:

@@ -483,6 +483,11 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
             differs[k] = ok2 and (ch.shape != ch2.shape or delta_bottom[k] > 1e-12)
     out = tally.result()
     out["unsettled"], out["retried"] = unsettled, retried
+    if tally.fields_on:
+        # every sample's sigma_xx and sigma_zz per depth row (summed across), so that
+        # ratios can be formed from the settled samples alone: (n, 2, nz)
+        f = tally.fields.reshape(n_samples, 6, tally.nz, tally.nx).sum(axis=3)
+        out["row_sigma"] = f[:, [3, 5], :]
     if stats is not None:
         out.update({key: np.array(v) for key, v in stats.items()})
     if scene.tallies.order_check:

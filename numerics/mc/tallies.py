@@ -373,8 +373,11 @@ def mid_rows(nz: int) -> np.ndarray:
 
 def stress_ratio_mid(result: dict) -> Estimate:
     """sigma_xx / sigma_zz over the middle fifth of the depth: the ratio of the sample
-    means, its standard error by the delta method with the samples' covariance."""
+    means, its standard error by the delta method with the samples' covariance.  Frozen
+    samples that did not settle are left out (their state is not a network)."""
     m = result["mid_sigma"]
+    if "unsettled" in result and np.any(result["unsettled"]) and not np.all(result["unsettled"]):
+        m = m[~result["unsettled"].astype(bool)]
     n = m.shape[0]
     a, b = m[:, 0].mean(), m[:, 1].mean()
     r = a / b
