@@ -58,3 +58,21 @@ def test_store_resume_and_refusal(tmp_path):
     st.open(meta, [4, 2], resume=False)
     assert not list((tmp_path / "run" / "chunks").glob("chunk_*.npz"))   # a new run clears old chunks
     assert json.loads((tmp_path / "run" / "chunks" / "meta.json").read_text()) == meta | {"checksums": {}}
+
+
+def test_stress_ratio_mid_leaves_unsettled_samples_out():
+    from chainsplit.numerics.mc.tallies import stress_ratio_mid
+    rng = np.random.default_rng(1)
+    a = rng.normal(2.0, 0.1, 400)
+    b = rng.normal(4.0, 0.1, 400) + 0.5 * (a - 2.0)   # correlated with a
+    mid = np.stack([a, b], axis=1)
+    mid_bad = mid.copy()
+    mid_bad[7] = [500.0, 1.0]                          # an unsettled sample's garbage
+    unsettled = np.zeros(400, bool)
+    unsettled[7] = True
+    est = stress_ratio_mid({"mid_sigma": mid_bad, "unsettled": unsettled})
+    keep = ~unsettled
+    assert est.mean == pytest.approx(a[keep].mean() / b[keep].mean(), rel=1e-12)
+    # the delta-method error against the spread of the ratio over bootstrap resamples
+    boot = [a[keep][i].mean() / b[keep][i].mean() for i in (rng.integers(0, 399, 399) for _ in range(2000))]
+    assert est.error == pytest.approx(np.std(boot), rel=0.1)
