@@ -25,6 +25,7 @@ import math
 import numpy as np
 
 from chainsplit.numerics.mc.scene import from_dict
+from chainsplit.numerics.mc.tallies import ratio_of_means
 from chainsplit.numerics.poisson import confined_ratio
 from chainsplit.numerics.transport import SupercriticalError, transport
 
@@ -67,11 +68,8 @@ def windows(r, h: float):
     out = []
     for lo, hi in WINDOWS:
         sel = (z >= lo) & (z <= hi)
-        a, b = rows[:, 0, sel].sum(axis=1), rows[:, 1, sel].sum(axis=1)
-        ra = a.mean() / b.mean()
-        c = np.cov(a, b, ddof=1)
-        var = (c[0, 0] / a.mean() ** 2 + c[1, 1] / b.mean() ** 2 - 2 * c[0, 1] / (a.mean() * b.mean())) * ra ** 2
-        out.append((ra, math.sqrt(max(var, 0.0) / a.size)))
+        est = ratio_of_means(rows[:, 0, sel].sum(axis=1), rows[:, 1, sel].sum(axis=1))
+        out.append((est.mean, est.error))
     return np.array(out)
 
 

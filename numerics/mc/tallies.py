@@ -371,21 +371,25 @@ def mid_rows(nz: int) -> np.ndarray:
     return rows if rows.size else np.array([nz // 2])
 
 
+def ratio_of_means(a: np.ndarray, b: np.ndarray) -> Estimate:
+    """mean(a) / mean(b) of paired per-sample values, its standard error by the delta
+    method with the samples' covariance (nan for fewer than two samples)."""
+    r = a.mean() / b.mean()
+    if a.size < 2:
+        return Estimate(float(r), float("nan"))
+    c = np.cov(a, b, ddof=1)
+    var = (c[0, 0] / a.mean() ** 2 + c[1, 1] / b.mean() ** 2 - 2 * c[0, 1] / (a.mean() * b.mean())) * r ** 2
+    return Estimate(float(r), float(np.sqrt(max(var, 0.0) / a.size)))
+
+
 def stress_ratio_mid(result: dict) -> Estimate:
-    """sigma_xx / sigma_zz over the middle fifth of the depth: the ratio of the sample
-    means, its standard error by the delta method with the samples' covariance.  Frozen
-    samples that did not settle are left out (their state is not a network)."""
+    """sigma_xx / sigma_zz over the middle fifth of the depth (:func:`ratio_of_means` of
+    the samples' mid-layer sums).  Frozen samples that did not settle are left out (their
+    state is not a network)."""
     m = result["mid_sigma"]
     if "unsettled" in result and np.any(result["unsettled"]) and not np.all(result["unsettled"]):
         m = m[~result["unsettled"].astype(bool)]
-    n = m.shape[0]
-    a, b = m[:, 0].mean(), m[:, 1].mean()
-    r = a / b
-    if n < 2:
-        return Estimate(float(r), float("nan"))
-    c = np.cov(m[:, 0], m[:, 1], ddof=1)
-    var = (c[0, 0] / a ** 2 + c[1, 1] / b ** 2 - 2 * c[0, 1] / (a * b)) * r ** 2 / n
-    return Estimate(float(r), float(np.sqrt(max(var, 0.0))))
+    return ratio_of_means(m[:, 0], m[:, 1])
 
 
 def summarize(result: dict, samples: int, seconds: float, uniform_load: bool = False) -> dict:
