@@ -24,6 +24,7 @@ import math
 
 import numpy as np
 
+from chainsplit.numerics.mc.network_stats import FORCE_EDGES
 from chainsplit.numerics.mc.scene import from_dict
 from chainsplit.numerics.mc.tallies import ratio_of_means
 from chainsplit.numerics.poisson import confined_ratio
@@ -60,10 +61,14 @@ def annealed_scene(law: str, theta: str, h: float):
                       "effects": {"merging": False, "small_forces": "none", "cutoff": 0.0}}, "confined-annealed")
 
 
-def windows(r, h: float):
-    """sigma_xx / sigma_zz in each depth window over the settled samples: (means, errors),
-    the errors by the delta method with the samples' covariance."""
-    rows = r.data["row_sigma"][~r.data["unsettled"].astype(bool)]
+def settled_rows(r) -> np.ndarray:
+    """Every settled sample's sigma_xx and sigma_zz per depth row, (samples, 2, SLABS)."""
+    return r.data["row_sigma"][~r.data["unsettled"].astype(bool)]
+
+
+def windows(rows: np.ndarray):
+    """sigma_xx / sigma_zz in each depth window (:func:`ratio_of_means` over the samples):
+    (means, errors)."""
     z = (np.arange(SLABS) + 0.5) / SLABS
     out = []
     for lo, hi in WINDOWS:
@@ -94,7 +99,6 @@ def merging_row(r, law: str, theta: str, h: float, n: int) -> Check:
     inc_txt = ", ".join(f"{k + 2}{'+' if k == inc.size - 1 else ''}: {v / inc.sum():.1%}" for k, v in enumerate(inc))
     # P(f) at the bottom above the mean: the slope of ln P against f/<f> (an exponential
     # tail is a straight line)
-    from chainsplit.numerics.mc.network_stats import FORCE_EDGES
     hist = d["ms_bottom_f"].sum(axis=0)
     x = 10 ** ((FORCE_EDGES[1:] + FORCE_EDGES[:-1]) / 2)
     dens = hist / np.diff(10 ** FORCE_EDGES)
@@ -126,12 +130,10 @@ def run(ctx: Context) -> list[Check]:
         sm = r.summary()
         nu = float(confined_ratio(law, theta, 2))
         z = (np.arange(SLABS) + 0.5) * h / SLABS
-        rows = r.data["row_sigma"][~r.data["unsettled"].astype(bool)]
-        ratio = rows[:, 0].mean(axis=0) / rows[:, 1].mean(axis=0)
-        # per row, conservatively as if sigma_xx and sigma_zz were independent
-        err = ratio * np.hypot(rows[:, 0].std(axis=0, ddof=1) / rows[:, 0].mean(axis=0),
-                               rows[:, 1].std(axis=0, ddof=1) / rows[:, 1].mean(axis=0)) / math.sqrt(rows.shape[0])
-        win = windows(r, h)
+        rows = settled_rows(r)
+        per_row = [ratio_of_means(rows[:, 0, i], rows[:, 1, i]) for i in range(SLABS)]
+        ratio, err = np.array([e.mean for e in per_row]), np.array([e.error for e in per_row])
+        win = windows(rows)
         mid = r.stress_ratio_mid()
         spread = max(abs(win[i, 0] - win[j, 0]) / math.hypot(win[i, 1], win[j, 1])
                      for i in range(3) for j in range(i + 1, 3))
@@ -140,8 +142,8 @@ def run(ctx: Context) -> list[Check]:
                            label=f"frozen, {law}, {theta}: {n} samples ({sm.get('unsettled', 0)} unsettled)")
         try:
             ex = transport(annealed_scene(law, theta, h))
-            ex_mid = float(np.mean((ex.sigma_xx / ex.sigma_zz)[np.abs(ex.z - h / 2) <= h / 10]))
-            ex_txt = (f"exact linear transport (the annealed medium) at the same depth: mid-layer {ex_mid:.4f} "
+            ex_txt = (f"exact linear transport (the annealed medium) at the same depth: mid-layer "
+                      f"{ex.stress_ratio_mid():.4f} "
                       f"(k = {ex.k:.4f})")
             ax.plot(ex.z / lam, ex.sigma_xx / ex.sigma_zz, "-", color=line[0].get_color(), lw=1,
                     label=f"exact linear transport, annealed medium (k = {ex.k:.3f})")

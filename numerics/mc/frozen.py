@@ -155,7 +155,7 @@ class Network:
         return np.minimum(self._state.n_in, 2)
 
 
-def _new_net(m: int, capacity: int, depth: np.ndarray, by_depth: bool, start_ignore: bool = False) -> Net:
+def _new_net(m: int, capacity: int, depth: np.ndarray, by_depth: bool, start_ignore: bool) -> Net:
     st = np.zeros(7, np.int64)
     st[BY_DEPTH], st[START_IGNORE] = by_depth, start_ignore
     return Net(ci=np.empty((capacity, 3), np.int64), cf=np.empty((capacity, 7)),
