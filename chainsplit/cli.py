@@ -3,6 +3,7 @@
 The CLI formats and writes files; every number comes from theory/, numerics/ or
 paper_checks/.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -12,13 +13,34 @@ import time
 from pathlib import Path
 
 
+#: what ``chainsplit --help`` opens with
+DESCRIPTION = """\
+chainsplit derives, evaluates and simulates the theory of force-chain splitting in
+granular materials (Bouchaud, Claudin, Levine, Otto, EPJ E 4, 451 (2001)): the symbolic
+hydrodynamic limit and its Poisson ratio nu, the split laws' moments to any precision,
+Monte Carlo and exact transport solutions of the models, and every claim of the paper
+checked.  Start with `chainsplit reproduce` (everything into results/), or
+`chainsplit nu --law independent-angles --theta-max 30deg`."""
+
+EPILOG = """\
+examples:
+  chainsplit reproduce --out results        derivation, Figure 6 and the quick paper checks
+  chainsplit nu --law symmetric-uniform-angle --theta-max 30deg --digits 40
+  chainsplit simulate fig4 --samples 200 --seed 1 --workers 2
+  chainsplit transport confined --json      the annealed medium solved exactly
+  chainsplit check --full                   every check at the paper's sample counts"""
+
+
 class UsageError(Exception):
     """Bad input: reported as one line on stderr with exit code 2."""
 
 
 def _out_dir(path: str | None, default: str = "results") -> Path:
     p = Path(path or default)
-    p.mkdir(parents=True, exist_ok=True)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise UsageError(f"--out {p}: cannot create the folder ({e.strerror})") from None
     return p
 
 
@@ -32,6 +54,10 @@ def cmd_derive(args) -> int:
     except ValueError as e:
         raise UsageError(str(e)) from None
     t0 = time.perf_counter()
+    if args.json and args.out is None:   # --json prints; files only where asked
+        from chainsplit.theory import derive
+        print(to_json(derive(dim)))
+        return 0
     out = _out_dir(args.out)
     d, suffix = _write_derivation(out, dim)
     if args.json:
@@ -122,6 +148,8 @@ def cmd_simulate(args) -> int:
 
     try:
         scene = load(args.scene, args.set)
+        out = Path(args.out) if args.out else Path("results") / "simulate" / scene.name
+        scene = _against_stored(args, scene, out)
         if args.samples < 1:
             raise ValueError(f"--samples must be >= 1, got {args.samples}")
         if args.workers < 1:
@@ -130,7 +158,7 @@ def cmd_simulate(args) -> int:
             raise ValueError(f"--seed must be >= 0, got {args.seed}")
     except (SceneError, ValueError) as e:
         raise UsageError(str(e)) from None
-    out = Path(args.out) if args.out else Path("results") / "simulate" / scene.name
+    _check_memory(scene, args.samples, args.workers)
     client = None
     if args.scheduler:
         try:
@@ -168,6 +196,79 @@ def cmd_simulate(args) -> int:
           + (f"; unsettled {summary['unsettled']}" if "unsettled" in summary else ""))
     print(f"  written to {out}/run.json and results.npz")
     return 0
+
+
+def _stored_run(out: Path) -> dict | None:
+    """The meta record of the run saved in ``out`` (None if there is none)."""
+    f = out / "chunks" / "meta.json"
+    if not f.exists():
+        return None
+    try:
+        meta = json.loads(f.read_text())
+    except (ValueError, OSError, UnicodeDecodeError):
+        return {}   # garbled: the store reports it with what to do
+    return meta if isinstance(meta, dict) else {}
+
+
+def _differences(old, new, prefix: str = "") -> list[tuple[str, object, object]]:
+    """(key, stored value, given value) for every leaf where two scene dicts differ."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        out = []
+        for k in sorted(set(old) | set(new)):
+            out += _differences(old.get(k), new.get(k), f"{prefix}.{k}" if prefix else k)
+        return out
+    return [] if old == new else [(prefix, old, new)]
+
+
+def _against_stored(args, scene, out: Path):
+    """Settle the run's scene, seed and samples against the run stored in ``out``.
+
+    With ``--resume`` a value not given on the command line (the seed, the sample count, the
+    scene's settings when no ``--set`` is given) is the stored one; a given value that
+    differs is refused, naming the field and both values.  Without ``--resume`` a folder
+    that holds another run is refused unless ``--force`` is given.
+    """
+    from chainsplit.numerics.mc.scene import from_dict
+
+    meta = _stored_run(out)
+    if not args.resume:
+        if meta is not None and not args.force:
+            what = (f" (scene {meta.get('scene', {}).get('name', '?')}, seed {meta.get('seed', '?')}, "
+                    f"{meta.get('samples', '?')} samples)") if meta else ""
+            raise UsageError(f"--out {out} holds another run{what}: add --resume to finish it, --force to "
+                             "overwrite it, or give another --out")
+        if args.samples is None:
+            args.samples = 100
+        return scene
+    if not meta:
+        if args.samples is None:
+            args.samples = 100
+        return scene   # nothing to resume (or a garbled record, reported by the store)
+    stored = meta.get("scene", {})
+    if not args.set and stored.get("name") == scene.name:
+        scene = from_dict(dict(stored), scene.name)   # the stored settings, --set overrides included
+    diffs = _differences(stored, scene.to_dict())
+    if diffs:
+        key, a, b = diffs[0]
+        more = f" (and {len(diffs) - 1} more)" if len(diffs) > 1 else ""
+        raise UsageError(f"--resume: {out} holds a run with {key} = {a!r}, but this command gives {b!r}{more}; "
+                         "give the same settings, or run without --resume into another --out")
+    for name, given in (("seed", args.seed), ("samples", args.samples)):
+        if given is None:
+            setattr(args, name, meta.get(name, 100 if name == "samples" else None))
+        elif name == "seed" and meta.get("seed") is not None and given != meta["seed"]:
+            raise UsageError(f"--resume: {out} holds a run with seed {meta['seed']}, but --seed {given} was given; "
+                             "drop --seed to reuse the stored one")
+    return scene
+
+
+def _check_memory(scene, samples: int, workers: int) -> None:
+    """Refuse, before any work, a run whose estimated memory exceeds this machine's."""
+    from chainsplit.numerics.mc.budget import MemoryBudgetError, check_memory
+    try:
+        check_memory(scene, samples, workers)
+    except MemoryBudgetError as e:
+        raise UsageError(str(e)) from None
 
 
 # check ----------------------------------------------------------------------
@@ -323,7 +424,8 @@ def cmd_reproduce(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from chainsplit import __version__
 
-    p = argparse.ArgumentParser(prog="chainsplit", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="chainsplit", description=DESCRIPTION, epilog=EPILOG,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"chainsplit {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
@@ -349,11 +451,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     sm = sub.add_parser("simulate", help="Monte Carlo of a scene (a TOML file or a shipped name)")
     sm.add_argument("scene", help="path to a scene .toml, or fig3, fig4, fig5, annealed, annealed3d")
-    sm.add_argument("--samples", type=int, default=100)
-    sm.add_argument("--seed", type=int, default=None, help="recorded in the output; drawn if absent")
+    sm.add_argument("--samples", type=int, default=None,
+                    help="samples (default 100, or the stored run's with --resume)")
+    sm.add_argument("--seed", type=int, default=None,
+                    help="recorded in the output; drawn if absent (the stored one with --resume)")
     sm.add_argument("--workers", type=int, default=1)
     sm.add_argument("--out", default=None, help="folder (default results/simulate/SCENE)")
-    sm.add_argument("--resume", action="store_true", help="finish an interrupted run in --out")
+    sm.add_argument("--resume", action="store_true",
+                    help="finish an interrupted run in --out (its seed, samples and settings are reused)")
+    sm.add_argument("--force", action="store_true", help="overwrite another run stored in --out")
     sm.add_argument("--scheduler", default=None, metavar="ADDRESS",
                     help="run the chunks on an existing dask cluster (e.g. tcp://host:8786); the chunks are "
                          "saved by this process, so --out need only be reachable from here")
@@ -407,6 +513,10 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as e:
         print(f"chainsplit {args.command}: error: {e}", file=sys.stderr)
         return 2
+    except OSError as e:   # a file that cannot be written or read: one line, not a traceback
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"chainsplit {args.command}: error: {where}{e.strerror or e}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

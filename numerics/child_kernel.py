@@ -8,7 +8,7 @@ n' (the laws are isotropic on average), and its first moments are the law's mome
     int K dn = a0,   int K (n.n') dn = a1 = 1,   int K (n.n')^2 dn = a2.
 
 With k(gamma) the force-weighted density of one child's polar angle (so that
-int_0^theta_M k dgamma = a0), K = k / (|S^(D-2)| sin^(D-2) gamma), |S^(D-2)| the area of
+int_0^theta_M k dgamma = a0), K = k / (``|S^(D-2)|`` sin^(D-2) gamma), ``|S^(D-2)|`` the area of
 the unit (D-2)-sphere (2 in 2-D: a child at +gamma or -gamma; 2 pi in 3-D).
 
 * symmetric law, normalized density rho of theta: both children at theta with weight

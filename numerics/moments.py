@@ -21,6 +21,7 @@ from .gauss import mp_tensor_quad
 from .laws import PlanarLaw, SymmetricLaw, get_law
 from .panels import ALPHA, BETA, NORM, planar_plan, symmetric_plan
 from .validate import check_digits
+from .values import shown
 
 __all__ = ["GUARD", "Moments", "moments"]
 
@@ -58,6 +59,12 @@ class Moments:
     beta_scaled: mp.mpf
     error: dict = field(default_factory=dict)
     diverges: bool = False
+
+    def __post_init__(self):
+        # printed with the digits asked for (an mpf shows mpmath's global 15)
+        for k in ("a0", "a2", "alpha", "beta", "alpha_scaled", "beta_scaled"):
+            setattr(self, k, shown(getattr(self, k), self.digits))
+        self.error = {k: shown(v, 3) for k, v in self.error.items()}
 
     def __str__(self) -> str:
         def show(x):

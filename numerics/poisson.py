@@ -16,6 +16,7 @@ from chainsplit.theory.indices import D
 from chainsplit.theory.kernel import alpha, beta
 
 from .moments import Moments, moments
+from .values import shown
 
 
 @lru_cache(maxsize=None)
@@ -34,11 +35,28 @@ def limit_function(which: str):
 
 @dataclass
 class PoissonResult:
-    """nu with the moments it came from and an error estimate (mpf)."""
+    """nu with the moments it came from and an error estimate.
+
+    ``nu`` prints with the digits asked for (a :class:`~chainsplit.numerics.values.Value`,
+    an mpf that keeps its working precision).  ``error`` is an estimate of the absolute
+    error of ``nu`` from the quadrature's own error estimates, propagated to first order;
+    when it lies far below ``10**-digits`` the quadrature has converged and every digit
+    shown is correct (the working precision carries guard digits beyond those shown), it
+    does not mean that more digits than those asked for are known.
+    """
 
     nu: mp.mpf
     error: mp.mpf
     moments: Moments
+
+    def __post_init__(self):
+        self.nu = shown(self.nu, self.moments.digits)
+        self.error = shown(self.error, 3)
+
+    def __str__(self) -> str:
+        m = self.moments
+        return (f"nu = {self.nu} (error estimate {mp.nstr(self.error, 3)}) for {m.law}, D = {m.dim}, "
+                f"theta_M = {m.theta_max.text}")
 
 
 def nu(law, theta_max, dim: int = 2, digits: int = 15) -> PoissonResult:

@@ -9,7 +9,7 @@ def _row(res):
     st = res.summary()["bottom_integral_stats"]
     top = res.wall_force("top").mean[-1]
     side = abs(res.wall_force("left").mean[0]) + abs(res.wall_force("right").mean[0])
-    dropped = res.dropped_force().mean[-1]
+    dropped = res.dropped_magnitude().mean
     return st["mean"], st["se"], float(top), float(side), float(dropped)
 
 
@@ -37,9 +37,12 @@ def run(ctx: Context) -> list[Check]:
         rows.append((label, r.samples) + _row(r))
     m, se = rows[0][2], rows[0][3]
     detail = "; ".join(f"{lab} ({k} samples): {a:.3f}+-{e:.3f} [top n_z sum {t:.3f}, sides |f_x| {s:.3f}, "
-                       f"cut {d:.1e}]" for lab, k, a, e, t, s, d in rows)
+                       f"dropped by the cutoff, sum of |f| {d:.1e}]" for lab, k, a, e, t, s, d in rows)
     return [Check("bottom integral h=400", "integral of the bottom stress ~1.07 (> 1: chains reach the top)",
                   "1.07", m, se, verdict(abs(m - 1.07) < 3 * se + 0.02), "3 standard errors + 0.02",
                   "with all four walls absorbing the side walls take a large share at 2w = 500 "
                   "(an elastic-like response of width ~h loses ~35% beyond |x| = 250); " + detail,
-                  extra={"variants": rows})]
+                  extra={"variants": rows},
+                  finding=f"the paper's 1.07 is not reached in the 500-wide box with absorbing walls: there the side walls "
+                  f"take |f_x| = {rows[0][5]:.2f} of the force and the bottom gets {m:.3f} +- {se:.3f}; wider boxes "
+                  "come closer (the full run measures 2w = 1000 and 2400)")]

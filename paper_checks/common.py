@@ -7,13 +7,30 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 
+#: the verdicts, and what each one means in the report's summary
+STATUSES = {
+    "PASS": "the measurement agrees with the claim under the stated rule",
+    "FAIL": "the measurement contradicts the claim under the stated rule",
+    "UNDECIDED": "the errors do not separate the numbers the rule compares; more samples (--full) may decide",
+    "MEASURED": "an approximation's measured deviation from an exact result of the same model: a number, no verdict",
+}
+
+
 @dataclass
 class Check:
     """One claim of the paper (or of the theory) against a measurement.
 
-    status is PASS or FAIL against ``tolerance`` (``why`` says where the tolerance comes
-    from), or MEASURED for the measured deviation of an approximation (the P1 closure)
-    from an exact result of the same model, which has no verdict.  A failing check stays FAIL with its numbers: checks are never tuned to pass.
+    ``status`` is PASS or FAIL against ``tolerance`` (the rule; ``why`` says where it comes
+    from), UNDECIDED when the rule compares measured numbers whose errors do not separate
+    them, or MEASURED for the measured deviation of an approximation (the P1 closure) from
+    an exact result of the same model, which has no verdict.  A failing check stays FAIL
+    with its numbers: checks are never tuned to pass.
+
+    ``paper`` holds only what the paper says (its words or printed number); ``derived`` the
+    reference value this package computes for the comparison (a derived formula evaluated,
+    a quadrature, an exact solution).  ``finding`` is set by a check whose FAIL is physics
+    (a claim of the paper refuted, the same with more samples), and says what was found;
+    a FAIL without it is unexpected (a defect, or the quick mode's statistics).
     """
 
     name: str
@@ -26,6 +43,21 @@ class Check:
     why: str = ""
     figures: list = field(default_factory=list)
     extra: dict = field(default_factory=dict)
+    derived: str = ""
+    finding: str = ""
+    group: str = ""
+
+    def __post_init__(self):
+        if self.status not in STATUSES:
+            raise ValueError(f"status must be one of {sorted(STATUSES)}, got {self.status!r}")
+
+    @property
+    def meaning(self) -> str:
+        """What the verdict means, in one phrase, for the summary."""
+        if self.status == "FAIL":
+            return ("physics: " + self.finding) if self.finding else \
+                "unexpected: a defect, or the quick mode's statistics (rerun with --full)"
+        return STATUSES[self.status]
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -37,15 +69,26 @@ class Check:
 
 
 def verdict(ok: bool) -> str:
+    """PASS or FAIL, for a rule whose sides are exact or whose errors the rule already holds."""
     return "PASS" if ok else "FAIL"
 
 
+def decide(margin: float, error: float, k: float = 3.0) -> str:
+    """The verdict on ``margin > 0`` for a measured margin with standard error ``error``:
+    PASS if margin > k error, FAIL if margin < -k error, UNDECIDED in between."""
+    if not (math.isfinite(margin) and math.isfinite(error)):
+        return "UNDECIDED"
+    if margin > k * error:
+        return "PASS"
+    if margin < -k * error:
+        return "FAIL"
+    return "UNDECIDED"
+
+
 def count(checks) -> str:
-    """'29 PASS, 4 FAIL, 1 MEASURED': MEASURED is an approximation's measured deviation
-    from an exact result, which carries no verdict."""
-    parts = [f"{sum(c.status == s for c in checks)} {s}" for s in ("PASS", "FAIL")]
-    measured = sum(c.status == "MEASURED" for c in checks)
-    return ", ".join(parts + ([f"{measured} MEASURED"] if measured else []))
+    """'29 PASS, 4 FAIL, 1 MEASURED': the statuses that occur, in a fixed order."""
+    parts = [f"{sum(c.status == s for c in checks)} {s}" for s in STATUSES]
+    return ", ".join(p for p, s in zip(parts, STATUSES) if s in ("PASS", "FAIL") or not p.startswith("0 "))
 
 
 def elastic(x: np.ndarray, h: float) -> np.ndarray:
@@ -74,3 +117,33 @@ def plt():
     matplotlib.use("Agg")
     import matplotlib.pyplot as pyplot
     return pyplot
+
+
+#: the unit of every length in the Monte Carlo scenes: the defect radius a
+LENGTH_UNIT = "a"
+
+
+def stamp(fig, text: str, ax=None) -> None:
+    """What a figure was made from (law, theta_M, box, samples), printed under it (under
+    ``ax`` when given: a figure whose axes do not fill it, such as an equal-aspect map)."""
+    if ax is None:
+        fig.text(0.5, 0.0, text, ha="center", va="top", fontsize=8, wrap=True)
+    else:
+        ax.annotate(text, xy=(0.5, 0.0), xycoords="axes fraction", xytext=(0, -34), textcoords="offset points",
+                    ha="center", va="top", fontsize=8, wrap=True)
+
+
+def save(fig, path, dpi: int = 150) -> None:
+    """Write a figure with nothing clipped (titles, legends and the stamp included)."""
+    fig.savefig(path, dpi=dpi, bbox_inches="tight", pad_inches=0.15)
+    plt().close(fig)
+
+
+def plain_log_ticks(ax, axis: str = "both") -> None:
+    """Plain numbers (50, 100, 200) instead of 10^2 on a log axis."""
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+    fmt = FuncFormatter(lambda v, _: f"{v:g}")
+    for a in (("x", "y") if axis == "both" else (axis,)):
+        target = ax.xaxis if a == "x" else ax.yaxis
+        target.set_major_formatter(fmt)
+        target.set_minor_formatter(NullFormatter())

@@ -7,7 +7,7 @@ import numpy as np
 from scipy import special
 
 from .simulations import Context
-from .common import Check, elastic, plt, profile_width, verdict
+from .common import LENGTH_UNIT, Check, decide, elastic, plain_log_ticks, plt, power_law_fit, profile_width, save, stamp
 from .fig5_width import widths
 
 
@@ -17,7 +17,7 @@ def diffusion_constant(w0: float, h0: float) -> float:
 
 
 def model_widths(hs: np.ndarray, w0: float, h0: float, c0: float) -> dict[str, np.ndarray]:
-    """rms widths on |x| < 3h of each model, anchored at the smallest simulated h.
+    """rms widths on ``|x|`` < 3h of each model, anchored at the smallest simulated h.
 
     hyperbolic: two peaks at +-c0 h (width c0 h); diffusive (q-model): sqrt(2 Dd h), Dd
     fitted at h0; telegraph (a persistent random walk of speed c0 in x as h grows, the
@@ -35,7 +35,7 @@ def model_widths(hs: np.ndarray, w0: float, h0: float, c0: float) -> dict[str, n
 
 def telegraph(x: np.ndarray, h: float, c0: float, Dd: float) -> np.ndarray:
     """Goldstein-Kac density at depth h (speed c0, diffusion constant Dd = c0^2 tau): the
-    continuous part for |x| < c0 h; the two fronts at +-c0 h, of weight exp(-a h)/2 each
+    continuous part for ``|x|`` < c0 h; the two fronts at +-c0 h, of weight exp(-a h)/2 each
     (a = 1/(2 tau)), are put in the bins that hold them."""
     a = c0 ** 2 / (2 * Dd)
     xi = np.sqrt(np.clip(h * h - (x / c0) ** 2, 0, None))
@@ -71,16 +71,19 @@ def profiles(rows, c0: float, Dd: float, path) -> None:
         ax.plot(xw / h, norm(np.exp(-xw ** 2 / (2 * sd * sd))), "-", label="diffusive")
         ax.plot(xw / h, norm(telegraph(xw, h, c0, Dd)), "-", label="telegraph")
         ax.plot(xw / h, norm(elastic(xw, h)), "--", label="elastic")
-        ax.set_title(f"h = {h}")
+        ax.set_title(f"h = {h} {LENGTH_UNIT}")
         ax.set_xlabel("x / h")
         ax.set_ylim(0, 1.6)
     axes[0][0].set_ylabel("h G (unit area on |x| < 3h)")
-    axes[0][-1].legend(fontsize=7)
-    fig.suptitle("Bottom response against the comparison models (2w = 2400; diffusion constant fitted "
-                 "at the smallest h)")
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=5, fontsize=8)
+    fig.suptitle("Bottom response against the comparison models (diffusion constant fitted at the smallest h)")
+    stamp_y = -0.08
+    fig.text(0.5, stamp_y, f"frozen medium with merging, independent-angles, theta_M = 30deg, box 2w = 2400 "
+             f"{LENGTH_UNIT}, {rows[0][3].samples} samples per depth; lengths in units of the defect radius a",
+             ha="center", va="top", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=150)
-    p.close(fig)
+    save(fig, path)
 
 
 def run(ctx: Context) -> list[Check]:
@@ -101,21 +104,25 @@ def run(ctx: Context) -> list[Check]:
         ax.plot(hs, w, "-", label=f"{name} (slope {sl:.2f})")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel("h")
-    ax.set_ylabel("rms width")
+    plain_log_ticks(ax)
+    ax.set_xlabel(f"depth h / {LENGTH_UNIT}")
+    ax.set_ylabel(f"rms width on |x| < 3h, / {LENGTH_UNIT}")
     ax.legend(fontsize=8)
     ax.set_title("Width against h: simulation and comparison models")
+    stamp(fig, f"independent-angles, theta_M = 30deg, box 2w = 2400 {LENGTH_UNIT}, {rows[0][3].samples} samples "
+          "per depth; the models are anchored at the smallest h")
     fig.tight_layout()
     path = out / "comparison_models.png"
-    fig.savefig(path, dpi=150)
-    p.close(fig)
+    save(fig, path)
     path2 = out / "comparison_profiles.png"
     profiles(rows, c0, diffusion_constant(ws[0], hs[0]), path2)
-    sim_slope = np.polyfit(np.log(hs), np.log(ws), 1)[0]
+    # the same weighted fit as Figure 5's check, so both rows report one slope
+    sim_slope, slope_err, _ = power_law_fit(hs, ws, es)
     chi = {k: float(np.sum(((ws - v) / es) ** 2) / len(hs)) for k, v in mods.items()}
     best = min(chi, key=chi.get)
     return [Check("width scaling rules out diffusion", "width ~ h rules out the telegraph/diffusive "
-                  "(sqrt h) description", "slope 1, not 1/2", float(sim_slope), "",
-                  verdict(abs(sim_slope - 1) < abs(sim_slope - 0.5)), "closer to 1 than to 1/2",
-                  "chi^2 per point: " + ", ".join(f"{k} {v:.1f}" for k, v in chi.items()) + f"; best {best}",
+                  "(sqrt h) description", "slope 1, not 1/2", float(sim_slope), slope_err,
+                  decide(sim_slope - 0.75, slope_err), "closer to 1 than to 1/2: slope - 3/4 > 3 standard errors "
+                  "(< -3: FAIL; in between: UNDECIDED)",
+                  "the weighted fit of Figure 5's check (same slope and error); chi^2 per point: " + ", ".join(f"{k} {v:.1f}" for k, v in chi.items()) + f"; best {best}",
                   figures=[path, path2], extra={"model_slopes": slopes})]

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from .common import Check, plt, verdict
+from .common import LENGTH_UNIT, Check, plt, save, stamp
 from .simulations import Context
 
 HEIGHTS_QUICK = (20, 50, 100, 200)
@@ -37,7 +37,13 @@ def run(ctx: Context) -> list[Check]:
     for h in hs:
         r = ctx.runs.shipped("fig4", n, (f"geometry.height={h}",))
         prof = r.profile()
-        ax.plot(prof["x"] / h, prof["G"] * h, label=f"h = {h}")
+        xs, g, ge = prof["x"] / h, prof["G"] * h, prof["G_error"] * h
+        line, = ax.plot(xs, g, lw=1, label=f"h = {h} {LENGTH_UNIT}")
+        ax.fill_between(xs, g - ge, g + ge, color=line.get_color(), alpha=0.25, lw=0)
+        wall = r.scene.geometry.width / 2 / h
+        if wall < 2:   # the profile stops at the side wall: mark where
+            for sgn in (-1, 1):
+                ax.axvline(sgn * wall, color=line.get_color(), ls=":", lw=1)
         d, e = dip(r, h, rng)
         rows.append((h, d, e))
         if merged_at is None and d > 1 - 2 * e:
@@ -45,17 +51,23 @@ def run(ctx: Context) -> list[Check]:
     ax.set_xlabel("x / h")
     ax.set_ylabel("h G(x, h)")
     ax.set_xlim(-2, 2)
-    ax.set_title(f"Figure 4: response, 2w = 500, {n} samples per h")
-    ax.legend()
+    ax.set_ylim(0, None)
+    ax.set_title(f"Figure 4: bottom response to a point force, {n} samples per h\n"
+                 "(bands: +- 1 standard error; dotted: the side walls, where a profile stops)", fontsize=10)
+    ax.legend(fontsize=8)
+    stamp(fig, "frozen medium with merging, independent-angles, theta_M = 30deg, rho_d = 0.028 / a^2, box 2w = 500 a, "
+          "cutoff 1e-5; lengths in units of the defect radius a")
     fig.tight_layout()
     path = out / "fig4_response.png"
-    fig.savefig(path, dpi=150)
-    p.close(fig)
+    save(fig, path)
     two_small = rows[0][1] < 1 - 3 * rows[0][2]
     one_large = rows[-1][1] > 1 - 2 * rows[-1][2]
+    # clearly wrong: no dip at the smallest h, or a clear dip at the largest
+    refuted = rows[0][1] > 1 + 3 * rows[0][2] or rows[-1][1] < 1 - 3 * rows[-1][2]
+    status = "PASS" if two_small and one_large else ("FAIL" if refuted else "UNDECIDED")
     text = "; ".join(f"h={h}: G(0)/G(peak) = {d:.2f}+-{e:.2f}" for h, d, e in rows)
     return [Check("Figure 4 two peaks -> one", "two peaks near +-h tan30 at small h merge into one broad peak",
                   "qualitative", f"peaks merged by h = {merged_at}" if merged_at else "no merging seen",
-                  text, verdict(two_small and one_large), "dip ratio < 1 - 3 se at the smallest h, "
-                  ">= 1 - 2 se at the largest", "errors: bootstrap over samples", figures=[path],
+                  text, status, "PASS: dip ratio < 1 - 3 se at the smallest h and >= 1 - 2 se at the largest; "
+                  "FAIL: > 1 + 3 se at the smallest or < 1 - 3 se at the largest; otherwise UNDECIDED", "errors: bootstrap over samples", figures=[path],
                   extra={"dip": rows})]

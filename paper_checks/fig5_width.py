@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .common import Check, elastic, plt, power_law_fit, profile_width, verdict
+from .common import LENGTH_UNIT, Check, decide, elastic, plain_log_ticks, plt, power_law_fit, profile_width, save, stamp, verdict
 from .simulations import Context
 
 HEIGHTS_QUICK = (50, 100, 200)
@@ -33,6 +33,21 @@ def _window_width(g, x, h):
     return profile_width(x[win], g[win])
 
 
+def _distances(per: np.ndarray, x: np.ndarray, h: float) -> tuple[float, float]:
+    """L1 distances of the mean bottom profile of ``per`` (samples, bins) to G_e and to the
+    Gaussian of the same rms width, all three normalized on |x| <= 3h."""
+    win = np.abs(x) <= 3 * h
+    dx = x[1] - x[0]
+    g = per.mean(axis=0)[win]
+    gn = g / (g.sum() * dx)
+    ge = elastic(x[win], h)
+    ge /= ge.sum() * dx
+    s = profile_width(x[win], g)
+    gg = np.exp(-x[win] ** 2 / (2 * s * s))
+    gg /= gg.sum() * dx
+    return float(np.sum(np.abs(gn - ge)) * dx), float(np.sum(np.abs(gn - gg)) * dx)
+
+
 def run(ctx: Context) -> list[Check]:
     out = ctx.out
     rows = widths(ctx)
@@ -40,45 +55,72 @@ def run(ctx: Context) -> list[Check]:
     ws = np.array([r[1] for r in rows])
     es = np.array([r[2] for r in rows])
     slope, slope_err, icpt = power_law_fit(hs, ws, es)
-    # shape at the largest h
+    # shape at the largest h, with bootstrap errors over samples on both distances and on
+    # their difference (the two share the samples, so the difference is bootstrapped whole)
     h, _, _, r = rows[-1]
     prof = r.profile()
-    x, g = prof["x"], prof["G"]
+    x = prof["x"]
+    per = r.bottom_samples()
+    d_el, d_ga = _distances(per, x, h)
+    rng = np.random.default_rng(55)
+    boot = np.array([_distances(per[rng.integers(0, per.shape[0], per.shape[0])], x, h) for _ in range(200)])
+    e_el, e_ga = boot.std(axis=0)
+    e_diff = float(np.std(boot[:, 1] - boot[:, 0]))
     win = np.abs(x) <= 3 * h
     dx = x[1] - x[0]
-    gn = g[win] / (g[win].sum() * dx)
+    g = per.mean(axis=0)[win]
+    gn = g / (g.sum() * dx)
+    gerr = per[:, win].std(axis=0, ddof=1) / np.sqrt(per.shape[0]) / (g.sum() * dx)
     ge = elastic(x[win], h)
     ge /= ge.sum() * dx
-    s = _window_width(g, x, h)
+    s = profile_width(x[win], g)
     gg = np.exp(-x[win] ** 2 / (2 * s * s))
     gg /= gg.sum() * dx
-    d_el = float(np.sum(np.abs(gn - ge)) * dx)
-    d_ga = float(np.sum(np.abs(gn - gg)) * dx)
+    n = r.samples
     p = plt()
-    fig, (a1, a2) = p.subplots(1, 2, figsize=(11, 4.3))
-    a1.errorbar(hs, ws, es, fmt="o")
-    a1.plot(hs, np.exp(icpt) * hs ** slope, "-", label=f"fit: width ~ h^{slope:.2f}")
+    fig, (a1, a2) = p.subplots(1, 2, figsize=(11, 4.6))
+    a1.errorbar(hs, ws, es, fmt="ko", label="simulation (bootstrap errors)")
+    a1.plot(hs, np.exp(icpt) * hs ** slope, "-", label=f"fit over h = {hs[0]:g} to {hs[-1]:g}: "
+            f"slope {slope:.3f} +- {slope_err:.3f}")
+    guide = np.array([hs[0] / 1.3, hs[-1] * 1.3])
+    a1.plot(guide, ws[0] * guide / hs[0], "k:", lw=0.9, label="slope 1 (elastic, hyperbolic)")
+    a1.plot(guide, ws[0] * np.sqrt(guide / hs[0]), "k--", lw=0.9, label="slope 1/2 (diffusive)")
+    a1.axvspan(hs[0], hs[-1], color="0.92", zorder=0)
     a1.set_xscale("log")
     a1.set_yscale("log")
-    a1.set_xlabel("h")
-    a1.set_ylabel("rms width (|x| < 3h)")
-    a1.legend()
-    a2.plot(x[win] / h, gn * h, "k.", ms=3, label=f"simulation h = {h:g}")
-    a2.plot(x[win] / h, ge * h, "-", label=f"elastic G_e (L1 distance {d_el:.3f})")
-    a2.plot(x[win] / h, gg * h, "--", label=f"Gaussian, same width (L1 {d_ga:.3f})")
+    plain_log_ticks(a1)
+    a1.set_xlabel(f"depth h / {LENGTH_UNIT}")
+    a1.set_ylabel(f"rms width on |x| < 3h, / {LENGTH_UNIT}")
+    a1.legend(fontsize=8, loc="upper left")
+    a1.set_title("width against depth (shaded: fit range)", fontsize=10)
+    a2.fill_between(x[win] / h, (gn - gerr) * h, (gn + gerr) * h, color="0.75", step="mid",
+                    label="simulation +- 1 standard error")
+    a2.plot(x[win] / h, gn * h, "k-", lw=0.8, drawstyle="steps-mid", label=f"simulation, h = {h:g} {LENGTH_UNIT}")
+    a2.plot(x[win] / h, ge * h, "-", color="C0", label=f"elastic G_e (L1 {d_el:.3f} +- {e_el:.3f})")
+    a2.plot(x[win] / h, gg * h, "--", color="C3", label=f"Gaussian, same width (L1 {d_ga:.3f} +- {e_ga:.3f})")
     a2.set_xlabel("x / h")
-    a2.legend(fontsize=8)
-    fig.suptitle("Figure 5: width against h, and the shape at the largest h (2w = 2400)")
+    a2.set_ylabel("h G(x, h) (unit area on |x| < 3h)")
+    a2.set_ylim(0, None)
+    a2.legend(fontsize=8, loc="upper left", framealpha=0.9)
+    a2.set_title(f"shape at h = {h:g} {LENGTH_UNIT}", fontsize=10)
+    fig.suptitle("Figure 5: width of the response against depth, and its shape at the largest depth")
+    stamp(fig, f"frozen medium with merging, independent-angles law, theta_M = 30deg, rho_d = 0.028 / a^2, "
+          f"box 2w = 2400 {LENGTH_UNIT}, cutoff 1e-5; {n} samples per depth; lengths in units of the defect "
+          f"radius a")
     fig.tight_layout()
     path = out / "fig5_width.png"
-    fig.savefig(path, dpi=150)
-    p.close(fig)
+    save(fig, path)
+    margin = d_ga - d_el
     return [
         Check("Figure 5 width ~ h", "the width of the response grows like h", "slope 1",
               float(slope), slope_err, verdict(abs(slope - 1) < 3 * slope_err + 0.05),
-              "3 standard errors (+0.05 for the finite window)", "weighted log-log fit, bootstrap errors",
-              figures=[path]),
+              "/slope - 1/ < 3 standard errors + 0.05 (the finite window)",
+              f"weighted log-log fit of the rms width on |x| < 3h over h = {', '.join(f'{v:g}' for v in hs)} "
+              f"({n} samples each), bootstrap errors", figures=[path]),
         Check("Figure 5 shape: elastic, not Gaussian", "the large-h shape is close to G_e, not Gaussian",
-              "closer to G_e", f"L1 to G_e {d_el:.3f}, to Gaussian {d_ga:.3f}", "",
-              verdict(d_el < d_ga), "L1(G_e) < L1(Gaussian)", "both normalized on |x| < 3h"),
+              "closer to G_e", margin, e_diff, decide(margin, e_diff),
+              "L1(Gaussian) - L1(G_e) > 3 bootstrap standard errors: PASS; < -3: FAIL; otherwise UNDECIDED",
+              f"at h = {h:g}: L1 to G_e {d_el:.3f} +- {e_el:.3f}, to the Gaussian of the same width "
+              f"{d_ga:.3f} +- {e_ga:.3f}; the difference is bootstrapped over the {n} samples as a whole; all "
+              "three normalized on |x| < 3h", figures=[path], derived="L1(Gaussian) - L1(G_e) > 0"),
     ]

@@ -40,29 +40,41 @@ def plot_nu(dims=(2, 3), laws=("symmetric-uniform-angle",), out="results/fig6_po
     out.parent.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(figsize=(6.4, 4.6))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    side = ("axes fraction", "data")   # limit labels in the right margin, off the curves
     for k, dim in enumerate(dims):
         style = _STYLES.get(dim, "-")
-        for j, law in enumerate(laws):
+        drawn: list = []   # (names, nu) of the curves drawn in this D
+        for law in laws:
             deg, nu = curve(law.name, dim)
-            ax.plot(deg, nu, style, color=colors[(j + k * len(laws)) % len(colors)],
-                    label=f"D = {dim}" + (f", {law.name}" if len(laws) > 1 else ""))
+            same = next((d for d in drawn if np.allclose(d[1], nu, rtol=1e-9, atol=0)), None)
+            if same is not None:   # curves that coincide are drawn once, and said to coincide
+                same[0].append(law.name)
+                continue
+            drawn.append(([law.name], nu, deg))
+        for j, (names, nu, deg) in enumerate(drawn):
+            who = "" if len(laws) == 1 else ", " + " = ".join(names) + (" (coincide)" if len(names) > 1 else "")
+            ax.plot(deg, nu, style, color=colors[(j + k * len(laws)) % len(colors)], label=f"D = {dim}{who}")
         weak, strong = (float(limit_function(w)(dim)) for w in ("weak", "strong"))
         ax.axhline(strong, color="0.5", lw=0.8, ls=style)
         ax.axhline(1.0 / (dim - 1), color="k", lw=1.4, ls=style, alpha=0.6)
-        ax.annotate(f"D={dim}: 3/(D-1) = {strong:g}", (45, strong), va="bottom", fontsize=8, color="0.4")
-        ax.annotate(f"D={dim}: classical bound 1/(D-1) = {1 / (dim - 1):g}", (45, 1 / (dim - 1)),
-                    va="top", fontsize=8)
+        ax.annotate(f"D={dim}: 3/(D-1) = {strong:g}", (1.01, strong), xycoords=side, va="center",
+                    fontsize=8, color="0.4", annotation_clip=False)
+        ax.annotate(f"D={dim}: classical bound 1/(D-1) = {1 / (dim - 1):g}", (1.01, 1 / (dim - 1)),
+                    xycoords=side, va="center", fontsize=8, annotation_clip=False)
         ax.plot([0], [weak], "o", color="0.3", ms=4, clip_on=False)
-        ax.annotate(f"(D+5)/((D+3)(D-1)) = {weak:.4g}", (0, weak), xytext=(6, 5),
-                    textcoords="offset points", fontsize=8, color="0.3")
+        ax.annotate(f"D={dim}: (D+5)/((D+3)(D-1)) = {weak:.4g}", (1.01, weak), xycoords=side, va="center",
+                    fontsize=8, color="0.3", annotation_clip=False)
     ax.set_xlabel(r"maximum splitting angle $\theta_M$ (degrees)")
     ax.set_ylabel(r"Poisson ratio $\nu$")
     ax.set_xlim(0, 90)
-    ax.set_title("Figure 6: Poisson ratio of the force-chain splitting model")
-    ax.legend(loc="center left", fontsize=9)
+    named = f" ({laws[0].name} law)" if len(laws) == 1 else ""
+    ax.set_title(f"Figure 6: Poisson ratio of the force-chain splitting model{named}\n"
+                 "dot: the weak limit at theta_M = 0; grey: the strong limit; black: the classical bound",
+                 fontsize=10)
+    ax.legend(loc="upper left", fontsize=8)
     fig.tight_layout()
-    fig.savefig(out, dpi=150)
+    fig.savefig(out, dpi=150, bbox_inches="tight")
     pdf = out.with_suffix(".pdf")
-    fig.savefig(pdf)
+    fig.savefig(pdf, bbox_inches="tight")
     plt.close(fig)
     return [out, pdf]

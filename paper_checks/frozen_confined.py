@@ -30,7 +30,7 @@ from chainsplit.numerics.mc.tallies import ratio_of_means
 from chainsplit.numerics.poisson import confined_ratio
 from chainsplit.numerics.transport import SupercriticalError, transport
 
-from .common import Check, plt
+from .common import Check, plt, save, stamp
 from .simulations import Context
 
 #: (law, theta_M, h, samples); the quick run reads the paper's rule at 30 deg only
@@ -156,14 +156,15 @@ def run(ctx: Context) -> list[Check]:
         checks.append(Check(
             f"frozen network, confined layer: sigma_xx/sigma_zz against nu ({law}, {theta}, h={h:g})",
             "large-scale pseudo-elastic behaviour with the Poisson ratio nu(theta_M), on the paper's own model "
-            "(frozen defects with merging)", f"{nu:.4f} (derived nu = confined ratio in 2-D)", mid.mean, mid.error,
+            "(frozen defects with merging)", "nu(theta_M) (large-scale pseudo-elastic behaviour)", mid.mean, mid.error,
             "MEASURED",
             "plateau if the three depth windows agree within 3 combined standard errors; the mid-layer ratio "
             "against nu is a measured deviation",
             f"{found}; windows {where}; mid-layer minus nu {mid.mean - nu:+.4f} ({(mid.mean - nu) / nu:+.0%}); "
             f"{ex_txt}. Periodic 2w = 500, uniform load (a comb 4 apart), h = {h:g} = {h / lam:.1f} lambda, "
             f"cutoff 1e-5, FIFO settle, {n} samples (seed {SEED + k}), {sm.get('unsettled', 0)} unsettled "
-            f"(left out of every ratio: their state is not a network), bottom integral {sm['bottom_integral']:.4f}"))
+            f"(left out of every ratio: their state is not a network), bottom integral {sm['bottom_integral']:.4f}",
+            derived=f"{nu:.4f} (derived nu = confined ratio in 2-D)"))
         checks.append(merging_row(r, law, theta, h, n))
     if not ctx.quick:
         for law, theta, h, n in UNSETTLED_FULL:
@@ -171,7 +172,7 @@ def run(ctx: Context) -> list[Check]:
             sm = r.summary()
             checks.append(Check(
                 f"frozen network, confined layer: does the paper's procedure settle? ({law}, {theta}, h={h:g})",
-                "the Psi-Y update procedure reaches a steady network", "every sample settles",
+                "the Psi-Y update procedure reaches a steady network", "(implicit: the procedure is run to a steady network)",
                 sm.get("unsettled", 0), 0, "MEASURED", "unsettled samples out of those run (work cap 400 000 "
                 "node updates, 2 shuffled retries)",
                 f"{sm.get('unsettled', 0)} of {n} unsettled; no ratio is read where the network does not exist"))
@@ -181,10 +182,11 @@ def run(ctx: Context) -> list[Check]:
     ax.set_title("Frozen network with merging, confined layer (dashed: derived nu; line: exact linear transport)",
                  fontsize=9)
     ax.legend(fontsize=7)
+    stamp(fig, "periodic sides 2w = 500 a, uniform load (a comb of vertical chains 4 a apart), rho_d = 0.028 / a^2, "
+          "cutoff 1e-5; errors: delta method over the settled samples")
     fig.tight_layout()
     path = ctx.out / "frozen_confined.png"
-    fig.savefig(path, dpi=150, bbox_inches="tight")
-    p.close(fig)
+    save(fig, path)
     for c in checks:
         c.figures = [path]
     return checks

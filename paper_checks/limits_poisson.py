@@ -30,23 +30,27 @@ def run(ctx: Context) -> list[Check]:
         v0 = nu("symmetric-uniform-angle", "1e-12", dim, 30).nu
         v1 = nu("symmetric-uniform-angle", "pi/2", dim, 30).nu
         checks.append(Check(f"nu weak limit D={dim}", "nu -> (D+5)/((D+3)(D-1)) as theta_M -> 0",
-                            mp.nstr(weak, 10), float(v0), 1e-25, verdict(_diff(v0, weak) < 1e-20),
+                            f"(D+5)/((D+3)(D-1)) = {mp.nstr(weak, 10)}", float(v0), 1e-25, verdict(_diff(v0, weak) < 1e-20),
                             "1e-20", "quadrature at 30 digits, theta_M = 1e-12 (nu - limit ~ theta_M^2)",
                             figures=figs if dim == 2 else []))
         checks.append(Check(f"nu strong limit D={dim}", "nu -> 3/(D-1) as theta_M -> pi/2 (a0 -> inf)",
-                            mp.nstr(strong, 10), float(v1), 0.0, verdict(_diff(v1, strong) < 1e-25), "1e-25",
+                            f"3/(D-1) = {mp.nstr(strong, 10)}", float(v1), 0.0, verdict(_diff(v1, strong) < 1e-25), "1e-25",
                             "a0 diverges at pi/2 for the uniform-angle law (logarithmically: "
                             f"nu(pi/2 - 1e-15) = {float(nu('symmetric-uniform-angle', 'pi/2-1e-15', dim).nu):.4f})"))
         th = np.linspace(0, math.pi / 2, 2000)
         v = nu_curve("symmetric-uniform-angle", th, dim)
         lo = float(np.min(v - 1 / (dim - 1)))
         checks.append(Check(f"nu >= 1/(D-1) D={dim}", "nu >= 1/(D-1) (above the classical bound)",
-                            f"{1 / (dim - 1):g}", float(np.min(v)), 1e-15, verdict(lo > 0), "> 0 on 2000 points",
+                            f"nu >= 1/(D-1) = {1 / (dim - 1):g}", float(np.min(v)), 1e-15, verdict(lo > 0),
+                            "min nu - 1/(D-1) > 0 on 2000 points",
                             "the classical bound is nu <= 1/(D-1); the model lies above it"))
     ind = nu("independent-angles", "pi/2", 2, 15)
-    checks.append(Check("independent-angles at theta_M = pi/2", "a0 -> infinity as theta_M -> pi/2 "
-                        "(said of symmetric splitting)", "3 (if a0 diverged)", float(ind.nu), float(ind.error),
-                        verdict(mp.isfinite(ind.moments.a0)), "a0 finite",
-                        "the paper's simulation rule keeps a0 finite at pi/2 (corner singularity "
-                        f"integrable): a0 = {float(ind.moments.a0):.12f}, so nu stays below 3"))
+    checks.append(Check("a0 of independent-angles at theta_M = pi/2", "(not claimed by the paper) the "
+                        "divergence a0 -> infinity at pi/2, said of symmetric splitting, does not carry over to "
+                        "the paper's simulation rule", "a0 -> infinity, nu -> 3 (symmetric splitting)",
+                        float(ind.moments.a0), float(ind.moments.error["alpha"]), verdict(mp.isfinite(ind.moments.a0)),
+                        "a0 finite", "the paper's simulation rule keeps a0 finite at pi/2 (its corner singularity "
+                        f"is integrable): a0 = {float(ind.moments.a0):.12f}, so nu = {float(ind.nu):.4f} stays "
+                        "below 3/(D-1) = 3",
+                        derived="a0 finite (integrable corner)"))
     return checks

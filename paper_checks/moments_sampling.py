@@ -26,7 +26,9 @@ def run(ctx: Context) -> list[Check]:
             for label, sample, exact in (("a0", w.sum(1), float(m.a0)), ("a2", (w * c * c).sum(1), float(m.a2))):
                 se = sample.std(ddof=1) / math.sqrt(n)
                 checks.append(Check(f"{label} {name} D={dim}", f"{label} by quadrature = by sampling children",
-                                    f"{exact:.12f}", float(sample.mean()), float(se),
-                                    verdict(abs(sample.mean() - exact) < 4 * se), "4 standard errors",
-                                    f"{n} sampled splits at theta_M = 30deg, seed 2001"))
+                                    "", float(sample.mean()), float(se),
+                                    verdict(abs(sample.mean() - exact) < 4 * se),
+                                    "/sampled - quadrature/ < 4 standard errors (the quadrature's error is "
+                                    "below 1e-12)", f"{n} sampled splits at theta_M = 30deg, seed 2001",
+                                    derived=f"{exact:.12f} (quadrature)"))
     return checks

@@ -33,7 +33,7 @@ from chainsplit.numerics.mc.scene import from_dict
 from chainsplit.numerics.poisson import confined_ratio
 from chainsplit.numerics.transport import transport
 
-from .common import Check, plt, verdict
+from .common import Check, decide, plt, save, stamp, verdict
 from .simulations import Context
 
 LAW = "independent-angles"
@@ -89,7 +89,8 @@ def run(ctx: Context) -> list[Check]:
         ex = float(ex_prof[mid].mean())
         rows.append((theta, h, m, se, k0, ex, exact.k))
         line = ax.errorbar(z / h, rat.mean(axis=0), rat.std(axis=0, ddof=1) / math.sqrt(BATCHES), fmt=".",
-                           label=f"theta_M = {theta}, h = {h:g} ({h / lam:.1f} lambda): Monte Carlo")
+                           label=f"theta_M = {theta}, h = {h:g} a ({h / lam:.1f} lambda): Monte Carlo, "
+                                 f"{BATCHES} x {n} samples")
         ax.plot(exact.z / h, exact.sigma_xx / exact.sigma_zz, "-", color=line[0].get_color(), lw=1,
                 label=f"exact transport (k = {exact.k:.4f})")
         ax.axhline(k0, color=line[0].get_color(), ls="--", lw=0.8)
@@ -100,17 +101,20 @@ def run(ctx: Context) -> list[Check]:
         checks.append(Check(
             f"confined layer: annealed Monte Carlo = exact transport ({theta}, h={h:g})",
             "the annealed medium is the stochastic process of the linear Boltzmann equation: its mid-layer "
-            "sigma_xx/sigma_zz is the equation's exact solution", f"{ex:.4f} (exact transport)", m, se,
+            "sigma_xx/sigma_zz is the equation's exact solution", "", m, se,
             verdict(abs(zsc) < 3), "|Monte Carlo - exact| < 3 standard errors (batch means; the exact "
-            "solution's discretization error is below 1e-4)", common + f"; z = {zsc:+.2f}"))
+            "solution's discretization error is below 1e-4)", common + f"; z = {zsc:+.2f}",
+            derived=f"{ex:.4f} (exact transport)"))
         checks.append(Check(
             f"P1 closure against exact transport ({theta}, h={h:g})",
             "the P1 closure's confined ratio Lambda/(Lambda+2M) (= nu in 2-D) against the exact solution of the "
-            "same equation: a measured deviation, not a verdict", f"{k0:.4f} (P1)", ex, 1e-4, "MEASURED",
+            "same equation: a measured deviation, not a verdict", "nu(theta_M) (the closure's elasticity)", ex, 1e-4,
+            "MEASURED",
             "the closure's error, P1 minus exact",
             f"P1 minus exact {k0 - ex:+.4f} ({(k0 - ex) / ex:+.1%}); the closure drops the angular harmonics of "
             "order 3 and up, which relax over a few mean free paths; this layer is " + f"{h / lam:.1f} lambda "
-            f"deep and close to critical (k = {exact.k:.4f}), so the boundary layers reach the middle. " + common))
+            f"deep and close to critical (k = {exact.k:.4f}), so the boundary layers reach the middle. " + common,
+            derived=f"{k0:.4f} (P1 closure)"))
         # equilibrium d_z sigma_zz = 0 holds exactly for this process: sigma_zz is the same
         # in every slab, boundary layers included.  The slabs share their chains, so the
         # deviations from each batch's own depth average are tested, with their own errors
@@ -121,21 +125,24 @@ def run(ctx: Context) -> list[Check]:
         flat = float(np.max(np.abs(md)))
         checks.append(Check(
             f"equilibrium: sigma_zz constant in depth ({theta}, h={h:g})", "d_b sigma_ab = 0 (first moment, "
-            "exact)", "chi2/dof ~ 1", chi, f"{math.sqrt(2 / dof):.2f}", verdict(chi < 1 + 3 * math.sqrt(2 / dof)),
-            "chi2/dof of a constant < 1 + 3 sqrt(2/dof)", common + f"; largest slab deviation {flat:.2%}"))
+            "exact)", "div sigma = 0", chi, f"{math.sqrt(2 / dof):.2f}", verdict(chi < 1 + 3 * math.sqrt(2 / dof)),
+            "chi2/dof of a constant < 1 + 3 sqrt(2/dof)", common + f"; largest slab deviation {flat:.2%}",
+            derived="sigma_zz constant (chi2/dof ~ 1)"))
         checks.append(Check(
             f"nu > 1/(D-1) seen ({theta}, h={h:g})", "nu >= 1/(D-1): sigma_xx > sigma_zz under a vertical "
-            "load (the bound, read on the confined layer)", "> 1", m, se, verdict(m - 1 > 3 * se),
-            "ratio - 1 > 3 standard errors", common))
+            "load (the bound, read on the confined layer)", "nu >= 1/(D-1)", m, se, decide(m - 1, se),
+            "ratio - 1 > 3 standard errors (UNDECIDED within 3)", common, derived="ratio > 1 (2-D)"))
     ax.axhline(1.0, color="k", lw=0.6)
     ax.set_xlabel("z / h")
     ax.set_ylabel("sigma_xx / sigma_zz")
-    ax.set_title("Confined layer under a uniform load (annealed); dashed: derived nu")
-    ax.legend(fontsize=8)
+    ax.set_title("Confined layer under a uniform load (annealed medium)\npoints: Monte Carlo +- 1 se; line: exact "
+                 "transport; dashed: the P1 closure's confined ratio", fontsize=9)
+    ax.legend(fontsize=7)
+    stamp(fig, f"{LAW}, periodic sides 2w = 100 a, rho_d = 0.028 / a^2 (lambda = 17.9 a); lengths in units of the "
+          "defect radius a")
     fig.tight_layout()
     path = out / "nu_layer.png"
-    fig.savefig(path, dpi=150)
-    p.close(fig)
+    save(fig, path)
     for c in checks:
         c.figures = [path]
     return checks

@@ -4,10 +4,10 @@ The Boltzmann theory describes the annealed process (no positions, no merging); 
 paper simulates the frozen one with merging and compares it with the elastic response.
 Here the three are run on the same box (2w = 500, theta_M = 30 deg, rho_d = 0.028,
 lambda = 1/(2 a rho_d) = 17.9) at depths of several lambda, each bottom profile is
-normalized on |x| <= 2h and compared with G_e (normalized on the same window) and with a
+normalized on ``|x|`` <= 2h and compared with G_e (normalized on the same window) and with a
 Gaussian of the same rms width, by the L1 distance.  The effect of merging is measured on
 two scalars with bootstrap errors, the rms width / h and the central dip G(0) / G(peak)
-(peak bins at |x| = h tan 30 deg), frozen with merging minus frozen without.
+(peak bins at ``|x|`` = h tan 30 deg), frozen with merging minus frozen without.
 """
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ import numpy as np
 
 from chainsplit.numerics.transport import transport
 
-from .common import Check, elastic, plt, profile_width, verdict
+from .common import Check, elastic, plt, profile_width, save, stamp, verdict
 from .simulations import Context
 
 MODELS = {"annealed": ("annealed", ("geometry.width=500", "splitting.law=independent-angles",
@@ -30,7 +30,7 @@ NO_MERGING_CUTOFF = {200: ("effects.cutoff=1e-6",)}
 
 
 def _shape(per: np.ndarray, x: np.ndarray, h: float) -> np.ndarray:
-    """Mean profile over the rows of ``per`` normalized to unit area on |x| <= 2h."""
+    """Mean profile over the rows of ``per`` normalized to unit area on ``|x|`` <= 2h."""
     win = np.abs(x) <= 2 * h
     g = per.mean(axis=0)[win]
     return g / (g.sum() * (x[1] - x[0]))
@@ -90,11 +90,12 @@ def run(ctx: Context) -> list[Check]:
         checks.append(Check(
             f"annealed response = exact transport (h={h})", "the annealed medium is the stochastic process of the "
             "linear Boltzmann equation: its bottom profile is the equation's exact solution",
-            f"bottom integral {exact.wall_forces['bottom'][-1]:.5f} (exact)", zmax, "", verdict(zmax < 4),
+            "", zmax, "", verdict(zmax < 4),
             f"largest |MC - exact| / se over the {prof['G'].size} bins < 4 (a false alarm below 1 %)",
             f"{ann.samples} annealed samples, bottom integral {ann.bottom_integral().mean:.5f} +- "
             f"{ann.bottom_integral().error:.5f}; exact transport {exact.angles} angles, {exact.cells} cells, "
-            f"k = {exact.k:.4f}, {exact.wall_seconds:.0f} s"))
+            f"k = {exact.k:.4f}, {exact.wall_seconds:.0f} s",
+            derived=f"exact transport (bottom integral {exact.wall_forces['bottom'][-1]:.5f})"))
         for name, g in shapes.items():
             s = profile_width(xw, g)
             gauss = np.exp(-xw ** 2 / (2 * s * s))
@@ -103,33 +104,40 @@ def run(ctx: Context) -> list[Check]:
             e_e = float(np.std([_l1(b, ge, dx) for b in boots[name]]))
             trust = runs[name].summary()["bottom_integral_stats"]["trustworthy"]
             rows.append((h, name, runs[name].samples, d_e, e_e, d_g, s / h, trust))
-            ax.plot(xw / h, g * h, label=f"{name}: L1 to G_e {d_e:.3f}")
+            line, = ax.plot(xw / h, g * h, lw=1, label=f"{name}: L1 to G_e {d_e:.3f} +- {e_e:.3f}")
+            band = np.std(boots[name], axis=0) * h   # bootstrap over samples, bin by bin
+            ax.fill_between(xw / h, g * h - band, g * h + band, color=line.get_color(), alpha=0.25, lw=0)
         ax.plot(xw / h, ge * h, "k--", label="elastic G_e")
         ax.set_xlabel("x / h")
-        ax.set_ylabel("h G(x, h), unit area on |x| <= 2h")
-        ax.set_title(f"h = {h} ({h / runs['annealed'].scene.mean_free_path:.1f} lambda), 2w = 500")
+        ax.set_ylabel("h G(x, h), unit area on |x| <= 2h (bands: +- 1 bootstrap se)")
+        ax.set_title(f"h = {h} a ({h / runs['annealed'].scene.mean_free_path:.1f} lambda), 2w = 500 a; "
+                     + ", ".join(f"{k}: {v.samples}" for k, v in runs.items()) + " samples", fontsize=8)
         ax.legend(fontsize=7)
         xs = {k: (_scalars(shapes[k], xw, h), np.std([_scalars(b, xw, h) for b in boots[k]], axis=0))
               for k in ("frozen, merging", "frozen, no merging")}
         diff = xs["frozen, merging"][0] - xs["frozen, no merging"][0]
         err = np.hypot(xs["frozen, merging"][1], xs["frozen, no merging"][1])
-        lost = {k: float(runs[k].dropped_force().mean[-1]) for k in xs}
-        ok = bool(np.all(np.abs(diff) < 3 * err)) and max(lost.values()) < 0.05
+        # the sum of the dropped |f| (the signed vertical component would cancel between
+        # chains pointing up and down)
+        lost = {k: runs[k].dropped_magnitude() for k in xs}
+        ok = bool(np.all(np.abs(diff) < 3 * err)) and max(float(v.mean) for v in lost.values()) < 0.05
         checks.append(Check(
             f"merging negligible (h={h})", "the Boltzmann equation neglects merging (the Y process)",
-            "no effect (implicit)", f"width/h {diff[0]:+.3f}, dip {diff[1]:+.3f}",
+            "merging is left out of the equation (implicitly: no effect)", f"width/h {diff[0]:+.3f}, dip {diff[1]:+.3f}",
             f"{err[0]:.3f}, {err[1]:.3f}", verdict(ok),
             "merging minus no merging, rms width / h and dip G(0)/G(peak), each within 3 bootstrap se, "
             "with less than 5 % of the force dropped by the cutoff in either run (without merging the "
             "number of chains grows exponentially with depth and the cutoff takes over)",
             f"{runs['frozen, merging'].samples} samples with merging, {runs['frozen, no merging'].samples} without; "
             + "; ".join(f"{k}: width/h {v[0][0]:.3f}+-{v[1][0]:.3f}, dip {v[0][1]:.3f}+-{v[1][1]:.3f}, "
-                        f"force dropped by the cutoff {lost[k]:.1%}" for k, v in xs.items()), extra={"difference": diff.tolist(), "error": err.tolist()}))
-    fig.suptitle("Response at depth: annealed (Boltzmann) and frozen with / without merging, against G_e")
+                        f"force dropped by the cutoff (sum of |f|) {float(lost[k].mean):.2%} +- {float(lost[k].error):.2%}" for k, v in xs.items()), extra={"difference": diff.tolist(), "error": err.tolist()}))
+    fig.suptitle("Response at depth: annealed (Boltzmann) and frozen with / without merging, against G_e",
+                 fontsize=10)
+    stamp(fig, "independent-angles, theta_M = 30deg, rho_d = 0.028 / a^2 (lambda = 17.9 a), unit load at the top "
+          "centre; lengths in units of the defect radius a")
     fig.tight_layout()
     path = out / "response_models.png"
-    fig.savefig(path, dpi=150)
-    p.close(fig)
+    save(fig, path)
     h = hs[-1]
     _, d_e, d_g, w_ex, exact = exact_rows[-1]
     detail = "; ".join(f"h={hh} {nm} ({k} samples): L1 to G_e {de:.3f}+-{ee:.3f}, to Gaussian {dg:.3f}, "
@@ -141,7 +149,11 @@ def run(ctx: Context) -> list[Check]:
         f"L1 to G_e {d_e:.3f}, to Gaussian {d_g:.3f}", "", verdict(d_e < d_g),
         "the exact solution's profile (normalized on |x| <= 2h) closer to G_e than to the Gaussian of the "
         "same width; exact, so no error bar", f"exact transport (k = {exact.k:.4f}), rms width/h {w_ex:.3f}; "
-        "Monte Carlo: " + detail, figures=[path], extra={"rows": rows}))
+        "Monte Carlo: " + detail, figures=[path], extra={"rows": rows},
+        derived="exact transport solution of the Boltzmann equation",
+        finding=f"the exact solution of the paper's Boltzmann equation at h = {h} is closer to a Gaussian "
+        f"(L1 {d_g:.3f}) than to G_e (L1 {d_e:.3f}): in a box a few lambda wide its response is not yet "
+        "elastic-like" if d_g < d_e else ""))
     for c in checks:
         c.figures = [path]
     return checks

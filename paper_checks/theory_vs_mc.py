@@ -39,7 +39,7 @@ FIELDS = ("p", "J_x", "J_z", "sigma_xx", "sigma_xz", "sigma_zz")
 
 def analyse(F: dict, dx: float, dz: float, lam: float, a0: float, bulk) -> dict:
     """From cell fields (means, shape (nz, nx)): the zeroth-moment ratio lam div J / ((a0-1) p),
-    the equilibrium residual |div sigma| / |d sigma| and nu fitted to the constitutive law,
+    the equilibrium residual ``|div sigma|`` / ``|d sigma|`` and nu fitted to the constitutive law,
     over the ``bulk`` cells, by central differences."""
     p, Jx, Jz = F["p"], F["J_x"], F["J_z"]
     sxx, sxz, szz = F["sigma_xx"], F["sigma_xz"], F["sigma_zz"]
@@ -62,7 +62,7 @@ def analyse(F: dict, dx: float, dz: float, lam: float, a0: float, bulk) -> dict:
 
 
 def net_force(F: dict, rows: slice, cols: slice) -> float:
-    """|force on the boundary of the cells rows x cols| / (the boundary's total |traction|):
+    """``|force on the boundary of the cells rows x cols|`` / (the boundary's total ``|traction|``):
     the integral form of div sigma = 0, which holds for any region without a source (and
     stays meaningful where the uncollided beams make sigma too rough to differentiate).
     The stress on a face is the mean of the two cells beside it; cells are equal."""
@@ -118,31 +118,35 @@ def run(ctx: Context) -> list[Check]:
               f"k = {exact.k:.4f}")
     return [
         Check("annealed fields = exact transport", "the annealed medium is the stochastic process of the linear "
-              "Boltzmann equation: its six field tallies are the exact solution's", "every |z| small", zmax, "",
+              "Boltzmann equation: its six field tallies are the exact solution's", "", zmax, "",
               verdict(zmax < 4.5), "largest |MC - exact| / se over every cell and field < 4.5 (for "
               f"{zs.size} comparisons a false alarm below 1 %; the fields and cells are correlated, which "
               "makes the rule conservative)",
               f"{common}; chi2/dof per field " + ", ".join(f"{k} {np.mean(v ** 2):.2f}" for k, v in zf.items())
-              + " (correlated cells: not chi2 distributed)"),
+              + " (correlated cells: not chi2 distributed)", derived="exact transport, every cell"),
         Check("zeroth moment lam div J = (a0-1) p", "exact moment of the Boltzmann equation",
-              "ratio 1", mc["ratio"], err, verdict(abs(mc["ratio"] - 1) < 3 * err + 0.05),
+              "lambda div J = alpha p (its eq. for the zeroth moment)", mc["ratio"], err,
+              verdict(abs(mc["ratio"] - 1) < 3 * err + 0.05),
               "3 se + 0.05 (finite-difference bias)",
-              f"{common}; the exact solution gives {ex['ratio']:.4f} on the same cells, {fine['ratio']:.4f} on its own"),
+              f"{common}; the exact solution gives {ex['ratio']:.4f} on the same cells, {fine['ratio']:.4f} on its own",
+              derived="ratio of the two sides 1"),
         Check("equilibrium div sigma = 0 (bulk)", "d_b sigma_ab = F0_a = 0 away from the source",
-              "0", balance_fine, "", verdict(balance_fine < 1e-2),
+              "div sigma = 0 (force balance)", balance_fine, "", verdict(balance_fine < 1e-2),
               "net force on the bulk region's boundary < 1 % of the boundary's total traction (exact solution)",
               f"{common}; the same boundary integral on the Monte Carlo's cells: {balance_mc:.3f}. Central "
               f"differences of div sigma give {mc['eq']:.3f} (Monte Carlo) and {ex['eq']:.3f} (exact solution) on "
               f"the 20-unit cells, {fine['eq']:.3f} on the exact solution's own cells: the uncollided beams "
-              "make sigma too rough to differentiate cell by cell, so the integral form is the test"),
+              "make sigma too rough to differentiate cell by cell, so the integral form is the test",
+              derived="net boundary force 0"),
         Check("nu from the constitutive law", "sigma = Lambda d div J + M (grad J + grad J^T) fitted on the "
-              "exact fields, against the P1 closure's derived nu: a measured deviation", f"{nu_th:.4f} (P1)",
+              "exact fields, against the P1 closure's derived nu: a measured deviation", "nu(theta_M)",
               ex["nu"], "", "MEASURED", "P1 minus the fit on the exact solution (same cells as the Monte Carlo)",
               f"{common}; fitted nu: exact solution {ex['nu']:.4f} on the Monte Carlo's cells ({fine['nu']:.4f} on "
               f"its own, where the beams dominate the gradients), Monte Carlo {mc['nu']:.4f}; P1 minus exact "
               f"{nu_th - ex['nu']:+.4f}. The closure holds for fields varying slowly on the scale of lambda; "
               "this box is about 11 lambda wide and the response of a point source varies on the scale of the "
-              "depth, so the constitutive law is not expected to hold with the closure's constants here"),
+              "depth, so the constitutive law is not expected to hold with the closure's constants here",
+              derived=f"{nu_th:.4f} (P1 closure)"),
     ]
 
 

@@ -31,7 +31,7 @@ from scipy.optimize import brentq
 from chainsplit.numerics.transport import critical, multiplication_of, relaxation_length, transport
 from chainsplit.numerics.transport.solve import angular_grid
 
-from .common import Check, plt
+from .common import Check, plt, save
 from .simulations import Context
 
 FRACTIONS = (0.25, 0.5, 0.75, 0.9, 0.97)
@@ -99,8 +99,7 @@ def run(ctx: Context) -> list[Check]:
         ax.legend(fontsize=7)
     fig.tight_layout()
     path = ctx.out / "transport_reach.png"
-    fig.savefig(path, dpi=150)
-    p.close(fig)
+    save(fig, path)
     table = "; ".join(f"{law} D={dim} {th}: H_c = {hc:.2f} lambda (alpha H_c/lambda = {ahc:.3f}), slowest "
                       f"non-hydrodynamic decay length {L:.2f} lambda (H_c / it = {hc / L:.1f}), exact ratio at "
                       f"0.97 H_c {r[-1]:.4f} against P1 {k0:.4f}, reach {reach:.2f}"
@@ -123,8 +122,7 @@ def run(ctx: Context) -> list[Check]:
     ax.legend(fontsize=7)
     fig.tight_layout()
     path_hc = ctx.out / "transport_reach_hc.png"
-    fig.savefig(path_hc, dpi=150)
-    p.close(fig)
+    save(fig, path_hc)
     best = max(rows, key=lambda r: r[8])
     worst = min(rows, key=lambda r: r[8])
     below = all(r[9] for r in rows)

@@ -34,7 +34,8 @@ def _hyperspherical(dim: int) -> tuple[list[sp.Expr], sp.Expr, list[tuple]]:
 
 @lru_cache(maxsize=None)
 def sphere_average(exponents: tuple[int, ...]) -> sp.Expr:
-    """``<n_1^k1 ... n_D^kD>`` on S^(D-1) by direct integration, D = len(exponents)."""
+    """The sphere average of n_1^k1 n_2^k2 (one exponent per axis) on S^(D-1), by direct
+    integration (D = len(exponents))."""
     dim = len(exponents)
     n, measure, ranges = _hyperspherical(dim)
     mono = sp.Mul(*[x ** k for x, k in zip(n, exponents)])
@@ -51,7 +52,7 @@ def sphere_average(exponents: tuple[int, ...]) -> sp.Expr:
 
 
 def moment_component(indices: tuple[int, ...], dim: int) -> sp.Expr:
-    """``<n_i1 ... n_ik>`` for explicit indices in 0..dim-1."""
+    """The sphere average of n_i1 n_i2 (any number of explicit indices in 0..dim-1)."""
     exps = [0] * dim
     for i in indices:
         exps[i] += 1

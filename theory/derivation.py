@@ -21,9 +21,13 @@ class Step:
     Attributes
     ----------
     key : str       machine name
-    title : str     one line of prose
+    title : str     one sentence of prose (Markdown; math between $ signs, in LaTeX)
     lhs, rhs : sympy expressions, displayed as ``lhs = rhs``
     note : str      where the paper is ambiguous or wrong, with the evidence ('' if not)
+    collect : tuple of sympy expressions
+        terms to group the display by (the value is unchanged), e.g. (sigma_ab, delta_ab p)
+    as_printed : bool
+        display ``rhs`` as it was written (the paper's formula), not rearranged
     """
 
     key: str
@@ -31,6 +35,8 @@ class Step:
     lhs: sp.Expr
     rhs: sp.Expr
     note: str = ""
+    collect: tuple = ()
+    as_printed: bool = False
 
 
 @dataclass(frozen=True)
@@ -69,24 +75,25 @@ def parse_dim(dim) -> sp.Expr:
     return sp.Integer(val)
 
 
-A2_NOTE = ("The paper writes a2 = <cos^2 theta>. Its own definition a2 = int dn Psi (n.n') "
-           "with the force-weighted kernel gives, for the symmetric split with "
-           "f_i = f/(2 cos theta), sum_i w_i cos^2 theta = cos theta: a2 = <cos theta> "
-           "over the law of theta. Only this reading gives the weak-scattering limit "
-           "nu -> (D+5)/((D+3)(D-1)): with <cos^2> one would have 1 - a2 ~ 2 (a0 - 1) "
-           "as theta_M -> 0 and the limit (2D+7)/((2D+5)(D-1)) instead.")
-BOUND_NOTE = ("The paper says nu >= 1/(D-1) 'violates the thermodynamical bound "
-              "nu <= 1/(D-1)'. The bound of classical isotropic elasticity (positive bulk "
-              "and shear moduli) is -1 <= nu <= 1/(D-1), i.e. 1/2 in 3-D and 1 in 2-D; the "
-              "chain model gives 1/(D-1) <= nu <= 3/(D-1), with equality to the classical "
-              "bound only when alpha = a0 - 1 = 0. It is the derived Lambda/M < -2/D (a "
-              "negative effective bulk modulus for positive shear modulus) that violates it.")
-GAMMA_NOTE = ("The paper writes Gamma with (1 - delta) factors and says repeated indices "
-              "are not summed there; this is the same tensor as K1 times the sum over "
-              "pairings (checked component by component for D = 2, 3, 4 in the tests).")
-SIGN_NOTE = ("Lambda/M and the prefactor of the constitutive law are negative (B - 1 < 0): "
-             "J plays the displacement up to a negative factor, since stresses here are "
-             "compressive-positive. Only the ratio Lambda/M is meaningful.")
+A2_NOTE = (r"The paper writes $a_2 = \langle\cos^2\theta\rangle$. Its own definition "
+           r"$a_2 = \int dn\, \Psi\, (n\cdot n')$ with the force-weighted kernel gives, for the symmetric "
+           r"split with $f_i = f/(2\cos\theta)$, $\sum_i w_i \cos^2\theta = \cos\theta$: "
+           r"$a_2 = \langle\cos\theta\rangle$ over the law of $\theta$. Only this reading gives the "
+           r"weak-scattering limit $\nu \to (D+5)/((D+3)(D-1))$: with $\langle\cos^2\theta\rangle$ one "
+           r"would have $1 - a_2 \approx 2 (a_0 - 1)$ as $\theta_M \to 0$ and the limit "
+           r"$(2D+7)/((2D+5)(D-1))$ instead.")
+BOUND_NOTE = (r"The paper says $\nu \ge 1/(D-1)$ 'violates the thermodynamical bound "
+              r"$\nu \le 1/(D-1)$'. The bound of classical isotropic elasticity (positive bulk "
+              r"and shear moduli) is $-1 \le \nu \le 1/(D-1)$, i.e. 1/2 in 3-D and 1 in 2-D; the "
+              r"chain model gives $1/(D-1) \le \nu \le 3/(D-1)$, with equality to the classical "
+              r"bound only when $\alpha = a_0 - 1 = 0$. It is the derived $\Lambda/M < -2/D$ (a "
+              r"negative effective bulk modulus for positive shear modulus) that violates it.")
+GAMMA_NOTE = (r"The paper writes $\Gamma$ with $(1 - \delta)$ factors and says repeated indices "
+              r"are not summed there; this is the same tensor as $K_1$ times the sum over "
+              r"pairings (checked component by component for $D = 2, 3, 4$ in the tests).")
+SIGN_NOTE = (r"$\Lambda/M$ and the prefactor of the constitutive law are negative ($B - 1 < 0$): "
+             r"$J$ plays the displacement up to a negative factor, since stresses here are "
+             r"compressive-positive. Only the ratio $\Lambda/M$ is meaningful.")
 
 
 def _sub(e, dim):
@@ -108,69 +115,94 @@ def _derive(dim: sp.Expr) -> Derivation:
         return _concrete(dim)
     st = []
     for kk in (1, 2, 3):
-        st.append(Step(f"sphere_{2*kk}", f"Rank-{2*kk} sphere moment: isotropy and "
-                       f"<(n.n)^{kk}> = 1 fix the coefficient of each pairing of deltas.",
+        st.append(Step(f"sphere_{2*kk}", rf"Rank-{2*kk} sphere moment: isotropy makes "
+                       rf"$\langle n_{{a_1}} \cdots n_{{a_{{{2*kk}}}}} \rangle$ a sum over the pairings of the "
+                       rf"indices into Kronecker deltas with one coefficient $c_{kk}$, fixed by the normalization "
+                       rf"$\langle (n\cdot n)^{kk} \rangle = 1$.",
                        sp.Symbol(f"c_{kk}"), sphere.moment_coefficient(kk)))
     g = sphere.gamma_tensor()
-    st.append(Step("K1", "Gamma_abcd = <n_a n_b n_c n_d> = K1 (d_ab d_cd + d_ac d_bd + d_ad d_bc); "
-                   "K1 is the component Gamma_1122.", sp.Symbol("K_1"), g["K1"], GAMMA_NOTE))
-    st.append(Step("K2", "K2 is the component Gamma_1111.", sp.Symbol("K_2"), g["K2"]))
+    st.append(Step("K1", r"The fourth moment $\Gamma_{abcd} = \langle n_a n_b n_c n_d\rangle = K_1 (\delta_{ab}"
+                   r"\delta_{cd} + \delta_{ac}\delta_{bd} + \delta_{ad}\delta_{bc})$; $K_1$ is its component "
+                   r"$\Gamma_{1122}$.", sp.Symbol("K_1"), g["K1"], GAMMA_NOTE))
+    st.append(Step("K2", r"Its diagonal component $K_2 = \Gamma_{1111}$ (three pairings contribute).",
+                   sp.Symbol("K_2"), g["K2"]))
     sym, ind = kernel.symmetric_split(), kernel.independent_split()
     for s in (sym, ind):
-        st.append(Step(f"balance_{s.name}", f"{s.name.capitalize()} split: child forces f_i/f "
-                       "solved from f n' = sum_i f_i n_i.", sp.Tuple(*sp.symbols("w1 w2")),
+        who = "Symmetric split (both children at $\\pm\\theta$)" if s is sym else \
+            "Independent split (children at $\\theta_1$, $-\\theta_2$, drawn independently)"
+        st.append(Step(f"balance_{s.name}", f"{who}: the child forces $w_i = f_i/f$ solved from force balance "
+                       r"$f\, n' = \sum_i f_i\, n_i$.", sp.Tuple(*sp.symbols("w1 w2")),
                        sp.Tuple(*s.weights)))
-        st.append(Step(f"a1_{s.name}", f"{s.name.capitalize()} split: a1 = sum_i w_i (n_i.n') "
-                       "from force balance.", kernel.a1, sp.simplify(s.moment_integrand(1))))
-    st.append(Step("a2_symmetric", "Symmetric split: the integrand of a2 is sum_i w_i cos^2 theta.",
+        st.append(Step(f"a1_{s.name}", f"{who}: $a_1 = \\sum_i w_i\\, (n_i\\cdot n')$, equal to 1 by force "
+                       "balance.", kernel.a1, sp.simplify(s.moment_integrand(1))))
+    st.append(Step("a2_symmetric", r"Symmetric split: the integrand of $a_2$ is $\sum_i w_i \cos^2\theta$.",
                    kernel.a2, sp.simplify(sym.moment_integrand(2)), A2_NOTE))
-    st.append(Step("alpha_integrand", "alpha = a0 - 1 = E[sum_i w_i (1 - cos theta_i)] (uses a1 = 1): "
-                   "no cancellation.", kernel.alpha, ind.alpha_integrand()))
-    st.append(Step("beta_integrand", "beta = 1 - a2 = E[sum_i w_i cos theta_i (1 - cos theta_i)].",
-                   kernel.beta, ind.beta_integrand()))
+    st.append(Step("alpha_integrand", r"Independent split: $\alpha = a_0 - 1 = E[\sum_i w_i (1 - \cos\theta_i)]$ "
+                   r"(this uses $a_1 = 1$), written without cancellation for small angles.",
+                   kernel.alpha, ind.alpha_integrand()))
+    st.append(Step("beta_integrand", r"Independent split: $\beta = 1 - a_2 = E[\sum_i w_i \cos\theta_i "
+                   r"(1 - \cos\theta_i)]$, also without cancellation.", kernel.beta, ind.beta_integrand()))
     sc = kernel.scattering_tensor()
-    st.append(Step("A", "Scattering tensor int dn n_a n_b Psi/(n.n') = A d_ab + B n'_a n'_b: "
-                   "trace gives D A + B = a0, contraction with n'n' gives A + B = a2.",
-                   sp.Symbol("A"), sc["A"]))
-    st.append(Step("B", "", sp.Symbol("B"), sc["B"]))
+    st.append(Step("A", r"The scattering tensor $\int dn\, n_a n_b\, \Psi/(n\cdot n') = A\,\delta_{ab} + "
+                   r"B\, n'_a n'_b$ (any isotropic split law): its trace gives $D A + B = a_0$, its contraction "
+                   r"with $n' n'$ gives $A + B = a_2$, so", sp.Symbol("A"), sc["A"]))
+    st.append(Step("B", r"and the coefficient of $n'_a n'_b$ is", sp.Symbol("B"), sc["B"]))
     eqs = [hierarchy.moment_equation(kk) for kk in (0, 1, 2)]
-    titles = ["Zeroth moment of the Schwarzschild-Milne equation (exact).",
-              "First moment (exact): with a1 = 1 the J terms cancel, leaving equilibrium "
-              "d_b sigma_ab = F0_a.",
-              "Second moment with the closure a F = p + D n.J (c1 = D solved from <n F>)."]
+    titles = [r"Zeroth moment of the Schwarzschild-Milne equation (exact): the growth of the force "
+              r"density $p$ at each split.",
+              r"First moment (exact), for a general $a_1$:",
+              r"Second moment with the closure $a F = p + D\, n\cdot J$ ($c_1 = D$ solved from "
+              r"$\langle n F\rangle$), grouped by $\sigma_{ab}$ and $\delta_{ab}\, p$."]
+    coll = [(), (sp.Symbol("J_a"), sp.Symbol("F0_a")), (sp.Symbol("sigma_ab"), sp.Symbol("delta_ab") * sp.Symbol("p"))]
     for kk, (eq, ttl) in enumerate(zip(eqs, titles)):
-        st.append(Step(f"moment_{kk}", ttl, eq.lhs, eq.rhs))
+        st.append(Step(f"moment_{kk}", ttl, eq.lhs, eq.rhs, collect=coll[kk]))
+        if kk == 1:   # the cancellation the paper relies on, shown rather than said
+            dsig = sp.Symbol("divsigma_a")
+            eqb = sp.solve(sp.Eq(eq.lhs, eq.rhs).subs(kernel.a1, 1), dsig)[0]
+            st.append(Step("equilibrium", r"With $a_1 = 1$ (force balance at every split, both laws above) "
+                           r"the $J_a$ terms cancel, leaving equilibrium with the body force $F_0$:",
+                           dsig, eqb))
     e3 = hierarchy.moment_equation(2, harmonics=3)
-    st.append(Step("footnote", "Adding the next harmonic c2 Q_jk n_j n_k (c2 = (D+2)/2 solved from "
-                   "<n n F> = sigma/(aD)) leaves the closed equation unchanged: the difference is",
+    st.append(Step("footnote", r"Adding the next harmonic $c_2\, Q_{jk} n_j n_k$ ($c_2 = (D+2)/2$ solved from "
+                   r"$\langle n n F\rangle = \sigma/(a D)$) leaves the closed equation unchanged: the "
+                   r"difference of the two is",
                    sp.Symbol("Delta"), sp.simplify((e3.lhs - e3.rhs) - (eqs[2].lhs - eqs[2].rhs)),
                    "Confirms the paper's footnote. The rank-3 harmonic does change it "
-                   "(adds terms in div T)."))
-    st.append(Step("pressure", "p from the zeroth moment.", sp.Symbol("p"), elasticity.pressure()))
-    st.append(Step("constitutive", "sigma_ab from the closed second moment, p eliminated.",
-                   sp.Symbol("sigma_ab"), sp.collect(sp.factor_terms(elasticity.constitutive()),
-                                                     [elasticity.delta_ab * elasticity.divJ])))
+                   r"(adds terms in $\nabla\cdot T$)."))
+    st.append(Step("pressure", r"The force density $p$ from the zeroth moment.", sp.Symbol("p"),
+                   elasticity.pressure()))
+    st.append(Step("constitutive", r"$\sigma_{ab}$ from the closed second moment with $p$ eliminated: an "
+                   r"isotropic elastic law in the gradients of $J$, which plays the displacement.",
+                   sp.Symbol("sigma_ab"), elasticity.constitutive(),
+                   collect=(sp.Symbol("delta_ab") * sp.Symbol("divJ"), sp.Symbol("gradJ_ab"),
+                            sp.Symbol("gradJ_ba"))))
     lm = elasticity.lame()
-    st.append(Step("lame_Lambda", "Identification sigma = Lambda d_ab div J + M (d_a J_b + d_b J_a): Lambda.",
+    st.append(Step("lame_Lambda", r"Identification with $\sigma_{ab} = \Lambda\, \delta_{ab}\, \nabla\cdot J + "
+                   r"M (\partial_a J_b + \partial_b J_a)$: the coefficient $\Lambda$,",
                    sp.Symbol("Lambda"), lm["Lambda"], SIGN_NOTE))
-    st.append(Step("lame_M", "M.", sp.Symbol("M"), lm["M"]))
-    st.append(Step("lame_ratio", "Lambda/M, the only meaningful combination (free factor).",
-                   sp.Symbol("Lambda") / sp.Symbol("M"), lm["ratio"]))
-    st.append(Step("poisson", "nu from a uniaxial stress state in D dimensions, "
-                   "nu = Lambda/((D-1) Lambda + 2 M).", sp.Symbol("nu"), elasticity.poisson()))
-    st.append(Step("poisson_paper_difference", "Derived nu minus the paper's printed formula.",
-                   sp.Symbol("Delta_nu"), sp.simplify(elasticity.poisson() - elasticity.paper_poisson())))
-    st.append(Step("poisson_alpha_beta", "The same nu in alpha = a0 - 1, beta = 1 - a2: no 0/0 at weak scattering.",
-                   sp.Symbol("nu"), elasticity.poisson_alpha_beta()))
+    st.append(Step("lame_M", r"and the coefficient $M$ (the two gradient terms share it, as isotropy requires).",
+                   sp.Symbol("M"), lm["M"]))
+    st.append(Step("lame_ratio", r"$\Lambda/M$, the only meaningful combination ($J$ is defined up to a "
+                   r"factor).", sp.Symbol("Lambda") / sp.Symbol("M"), lm["ratio"]))
+    st.append(Step("poisson", r"The Poisson ratio from a uniaxial stress state in $D$ dimensions, "
+                   r"$\nu = \Lambda/((D-1)\Lambda + 2 M)$.", sp.Symbol("nu"), elasticity.poisson()))
+    st.append(Step("poisson_paper", r"The paper's printed formula for $\nu$, typed in only to be compared:",
+                   sp.Symbol("nu_paper"), elasticity.paper_poisson(), as_printed=True))
+    st.append(Step("poisson_paper_difference", r"The derived $\nu$ minus the paper's printed formula "
+                   r"(simplified):", sp.Symbol("Delta_nu"),
+                   sp.simplify(elasticity.poisson() - elasticity.paper_poisson())))
+    st.append(Step("poisson_alpha_beta", r"The same $\nu$ in $\alpha = a_0 - 1$, $\beta = 1 - a_2$: no $0/0$ at "
+                   r"weak scattering, where both vanish.", sp.Symbol("nu"), elasticity.poisson_alpha_beta()))
     b = elasticity.bounds()
-    st.append(Step("lower_bound", "nu - 1/(D-1): nonnegative for alpha, beta >= 0.",
+    st.append(Step("lower_bound", r"$\nu - 1/(D-1)$: nonnegative for $\alpha, \beta \ge 0$.",
                    sp.Symbol("nu") - 1 / (D - 1), b["nu_minus_lower"], BOUND_NOTE))
-    st.append(Step("upper_bound", "3/(D-1) - nu: nonnegative for alpha, beta >= 0.",
+    st.append(Step("upper_bound", r"$3/(D-1) - \nu$: nonnegative for $\alpha, \beta \ge 0$.",
                    3 / (D - 1) - sp.Symbol("nu"), b["upper_minus_nu"]))
     lim = elasticity.limits()
-    st.append(Step("weak_limit", "Weak scattering: alpha, beta -> 0 with alpha/beta -> 1 (nu is homogeneous "
-                   "of degree 0 in alpha, beta).", sp.Symbol("nu_weak"), lim["weak"]))
-    st.append(Step("strong_limit", "Strong scattering: a0 -> infinity.", sp.Symbol("nu_strong"), lim["strong"]))
+    st.append(Step("weak_limit", r"Weak scattering: $\alpha, \beta \to 0$ with $\alpha/\beta \to 1$ ($\nu$ is "
+                   r"homogeneous of degree 0 in $\alpha, \beta$).", sp.Symbol("nu_weak"), lim["weak"]))
+    st.append(Step("strong_limit", r"Strong scattering: $a_0 \to \infty$.", sp.Symbol("nu_strong"),
+                   lim["strong"]))
     results = {
         "dim": D, "K1": g["K1"], "K2": g["K2"], "A": sc["A"], "B": sc["B"],
         "pressure": elasticity.pressure(), "Lambda": lm["Lambda"], "M": lm["M"],
@@ -185,7 +217,8 @@ def _derive(dim: sp.Expr) -> Derivation:
 def _concrete(dim: sp.Integer) -> Derivation:
     """Substitute D = dim into every step of the symbolic derivation."""
     base = _derive(D)
-    steps = tuple(Step(s.key, s.title, _sub(s.lhs, dim), _sub(s.rhs, dim), s.note) for s in base.steps)
+    steps = tuple(Step(s.key, s.title, _sub(s.lhs, dim), _sub(s.rhs, dim), s.note, s.collect,
+                       s.as_printed) for s in base.steps)
     res = {}
     for key, val in base.results.items():
         if isinstance(val, list):

@@ -40,7 +40,7 @@ def normalization(k: int) -> sp.Expr:
 
 
 def moment(idx: tuple[str, ...]) -> IExpr:
-    """The sphere average ``<n_idx[0] ... n_idx[-1]>`` as an index expression.
+    """The sphere average of the product of the n_a over the indices ``idx``, as an index expression.
 
     Parameters
     ----------

@@ -95,7 +95,8 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
     cols = [0, 2] if dim == 2 else [0, 1, 2]
     stack = np.empty((1024, 7))
     flights = np.empty((BLOCK if tally.fields_on else 1, 9))
-    vec = {k: np.zeros((n_samples, 3)) for k in ("dropped", "roulette", "capped")}
+    # x, y, z of each; "dropped" has a fourth column, the sum of the dropped forces |f|
+    vec = {k: np.zeros((n_samples, 4 if k == "dropped" else 3)) for k in ("dropped", "roulette", "capped")}
     walk = Walk(dim == 2, box.half_width, box.height, box.periodic, scene.mean_free_path,
                 eff.branching == "full", SMALL[eff.small_forces], eff.cutoff, eff.roulette_survival, eff.max_events)
     for b, rng in enumerate(rngs):
@@ -129,6 +130,7 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
                 stack = np.concatenate([stack, np.empty_like(stack)])
     for k, v in vec.items():
         tally.vec[k] += v[:, cols]
+    tally.dropped_abs += vec["dropped"][:, 3]
     return tally.result()
 
 
@@ -277,6 +279,7 @@ def _small(f, nx, ny, nz, k, walk, rng, scores):  # pragma: no cover - compiled
         dropped[k, 0] += f * nx
         dropped[k, 1] += f * ny
         dropped[k, 2] += f * nz
+        dropped[k, 3] += f
         return 0.0
     if rng.random() < q:
         g = f * (1 / q - 1)

@@ -160,7 +160,7 @@ GIVEN_UP = -2
 @kernel
 def ray_cast(med, ox, oz, nx_, nz_, tmin, exclude):  # pragma: no cover - compiled
     """First disc of ``med`` (other than ``exclude``) whose entry point lies beyond
-    ``tmin`` along the ray from (ox, oz) along (nx_, nz_), and the distance to the walls.
+    ``tmin`` along the ray from (ox, oz) along ``(nx_, nz_)``, and the distance to the walls.
     Returns (disc index or -1, entry distance, wall distance, wall index); with periodic
     sides, distances along the unwrapped ray, and the wall is the top or the bottom (or
     GIVEN_UP)."""

@@ -150,6 +150,10 @@ class RunResult:
         """Mean force vector dropped by the cutoff per sample."""
         return tallies.dropped_force(self.data)
 
+    def dropped_magnitude(self) -> tallies.Estimate:
+        """Mean sum of the forces ``|f|`` dropped by the cutoff per sample (never negative)."""
+        return tallies.dropped_magnitude(self.data)
+
     def field(self, name: str) -> tallies.Estimate:
         """A field tally per cell, shape (nz, nx) (one of ``tallies.FIELDS``)."""
         return tallies.field(self.data, self.scene, name)
@@ -208,7 +212,8 @@ def run(scene: Scene, samples: int, seed: int | None = None, workers: int = 1,
     store = RunStore(out) if out else None
     done: dict[int, tuple[dict, float]] = {}
     if store:
-        done = store.open({"scene": sdict, "seed": seed, "chunk": chunk, "version": __version__}, sizes, resume)
+        done = store.open({"scene": sdict, "seed": seed, "chunk": chunk, "version": __version__,
+                           "samples": samples}, sizes, resume)
     todo = [i for i in range(n_chunks) if i not in done]
     bar = None
     if progress and todo:

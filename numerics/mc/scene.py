@@ -89,7 +89,7 @@ class Tallies:
 @dataclass
 class Kernel:
     """What scatters the force flux.  ``law`` (default): the split law of [splitting].
-    ``isotropic``: a generic kernel K = c / |S^(D-1)| with multiplication ``c``, for the
+    ``isotropic``: a generic kernel K = c / ``|S^(D-1)|`` with multiplication ``c``, for the
     deterministic solver's textbook benchmarks (it does not balance forces, so no Monte
     Carlo engine simulates it)."""
 

@@ -85,7 +85,9 @@ class RunStore:
                 f.unlink()
         for f in self.chunks.glob(".chunk_*.tmp.npz"):   # left by a run killed while writing
             f.unlink()
-        self._meta = {k: meta[k] for k in _IDENTITY if k in meta} | {"checksums": sums}
+        # the sample count is recorded (so that --resume can reuse it) but not part of the
+        # identity: a run may be resumed to more samples
+        self._meta = {k: meta[k] for k in _IDENTITY + ("samples",) if k in meta} | {"checksums": sums}
         self._write_meta()
         return done
 

@@ -26,7 +26,7 @@ from .geometry import BOTTOM, WALL_NAMES, Box
 from .scene import Scene
 
 __all__ = ["FIELDS", "ChunkTally", "Estimate", "bottom_integral", "bottom_profile", "combine", "convergence",
-           "dropped_force", "field", "summarize", "wall_force"]
+           "dropped_force", "dropped_magnitude", "field", "summarize", "wall_force"]
 
 #: the field tallies, in their order in the arrays: T[g] = (1/V) sum f l g(n) per cell
 #: for g = 1, n_x, n_z, n_x n_x, n_x n_z, n_z n_z; in the paper's normalization
@@ -70,6 +70,9 @@ class ChunkTally:
         d, W = self.box.dim, self.box.n_walls
         self.bins = scene.tallies.bottom_bins if scene.tallies.bottom else 0
         self.vec = {k: np.zeros((n, d)) for k in ("applied", "dropped", "roulette", "capped")}
+        # the dropped vector's components cancel between chains pointing up and down, so the
+        # size of what the cutoff removes is its own scalar: the sum of the dropped forces
+        self.dropped_abs = np.zeros(n)
         self.walls = np.zeros((n, W, d))
         units = -(-n // unit)
         self.bottom_sum = np.zeros((units, self.bins))
@@ -107,6 +110,7 @@ class ChunkTally:
 
     def dropped(self, sid, fn):
         self._vec("dropped", sid, fn)
+        np.add.at(self.dropped_abs, sid, np.linalg.norm(fn, axis=1))
 
     def track(self, sid, pos, dirs, f, ell, rng):
         """Track-length estimator on the field grid (cells in x and z; in 3-D each cell spans
@@ -135,7 +139,7 @@ class ChunkTally:
         norm = np.linalg.norm(self.vec["applied"], axis=1)
         out = {
             "applied": self.vec["applied"], "walls": self.walls,
-            "dropped": self.vec["dropped"], "roulette": self.vec["roulette"],
+            "dropped": self.vec["dropped"], "dropped_abs": self.dropped_abs, "roulette": self.vec["roulette"],
             "capped_force": self.vec["capped"], "capped": self.capped_flag,
             "events": self.n_events,
             "ledger_residual": np.linalg.norm(residual, axis=1) / np.where(norm > 0, norm, 1.0),
@@ -169,7 +173,7 @@ class ChunkTally:
 def score_exit(walls_k, row, wall, x, y, nx, ny, nz, f, w, planar):  # pragma: no cover - compiled
     """Book one chain absorbed at ``wall`` at (x, y) with direction n and force f: its
     force vector on that wall (``walls_k``: shape (walls, dim) of its sample) and, at the
-    bottom, its vertical stress f |n_z| (compression positive) in its bin of ``row``: x
+    bottom, its vertical stress f ``|n_z|`` (compression positive) in its bin of ``row``: x
     across the full width in 2-D, the radius in 3-D (corners beyond w are not binned).
 
     ``row`` has ``bins`` entries, then the list of bins touched so far and its length
@@ -337,8 +341,19 @@ def wall_force(result: dict, wall: str, per_sample: bool = False):
 
 
 def dropped_force(result: dict) -> Estimate:
-    """Mean force vector dropped by the cutoff, per sample (components x, [y,] z)."""
+    """Mean force vector dropped by the cutoff, per sample (components x, [y,] z).
+
+    Signed: a dropped chain pointing up counts negative in z, so this is the cutoff's share
+    of the ledger, not the size of what it removed (see :func:`dropped_magnitude`)."""
     return _per_sample(result["dropped"])
+
+
+def dropped_magnitude(result: dict) -> Estimate:
+    """Mean sum of the forces ``|f|`` the cutoff dropped, per sample (in units of the applied
+    force when that is 1): never negative, whatever the chains' directions."""
+    if "dropped_abs" not in result:
+        raise KeyError("this run predates the dropped-force magnitude tally (chainsplit 0.4); rerun it")
+    return _per_sample(result["dropped_abs"])
 
 
 def bottom_integral(result: dict) -> Estimate:
@@ -409,6 +424,8 @@ def summarize(result: dict, samples: int, seconds: float, uniform_load: bool = F
     out["walls_mean_force"] = {WALL_NAMES[k]: [float(v) for v in d["walls"][:, k].mean(axis=0)]
                                for k in range(d["walls"].shape[1])}
     out["dropped_mean_force"] = [float(v) for v in d["dropped"].mean(axis=0)]
+    if "dropped_abs" in d:
+        out["dropped_mean_magnitude"] = float(np.mean(d["dropped_abs"]))
     if "bottom_integral" in d:
         st = convergence(d["bottom_integral"], seconds)
         out["bottom_integral"] = st["mean"]

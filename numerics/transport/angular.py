@@ -6,13 +6,13 @@ in 3-D the Legendre coefficients ``f_l = int K P_l(n.n') dn``; for a split law t
 from the polar density k(gamma) of the law's single-child kernel (``child_kernel.py``),
 ``f_l = int_0^theta_M k P_l(cos gamma) dgamma``, so f_0 = a0 and f_1 = a1, which force
 balance makes exactly 1: it is set to 1, so the grid conserves the force exactly.  In 2-D a
-split law's kernel jumps at |d| = theta_M, where a Fourier series converges slowly, so
+split law's kernel jumps at ``|d|`` = theta_M, where a Fourier series converges slowly, so
 ``cell_grid`` integrates it over pairs of angular cells instead (second order), with the
 same exact first moment.  The truncated expansions are integrated
 exactly by the angular grids (uniform angles in 2-D, Gauss-Legendre on each half of
 [-1, 1] in 3-D), which is what makes the discrete first moment exact.
 
-A generic kernel ``isotropic`` (K = c / |S^(D-1)|: c_0 = c, f_0 = c, all others 0) serves
+A generic kernel ``isotropic`` (K = c / ``|S^(D-1)|``: c_0 = c, f_0 = c, all others 0) serves
 the textbook transport benchmarks; it does not balance forces.
 """
 from __future__ import annotations

@@ -92,7 +92,7 @@ class SlabSolution:
     applied : float
         The load F.
     ledger_residual : float
-        |applied - sum over walls| / F (z components; x vanishes by symmetry).
+        ``|applied - sum over walls|`` / F (z components; x vanishes by symmetry).
     k : float
         Multiplication eigenvalue of the slab.
     iterations : int
@@ -280,7 +280,7 @@ def relaxation_length(ang: AngularGrid, lam: float = 1.0) -> tuple[float, int]:
     Modes psi = e^(-s z / lambda) chi(n) solve (I - S W) chi = s mu chi.  Force balance makes
     the force flux through a horizontal plane conserved, which gives the zero eigenvalues (in
     2-D, x and z: 4 with their Jordan partners, i.e. the constant and linear solutions; in a
-    3-D slab, z only: 2); every other mode relaxes over lambda / |Re s|.  The slowest of these
+    3-D slab, z only: 2); every other mode relaxes over lambda / ``|Re s|``.  The slowest of these
     sets the thickness beyond which a layer's middle is hydrodynamic."""
     A = (np.eye(ang.mu.size) - ang.scatter * ang.weight[None, :]) / ang.mu[:, None]
     ev = np.linalg.eigvals(A)

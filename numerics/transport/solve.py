@@ -74,7 +74,7 @@ def angular_grid(scene: Scene, n: int):
 def aligned_angles(scene: Scene, n: int) -> int:
     """The 2-D angle count actually used for ``n`` asked: the nearest multiple of 4 at or above
     it that puts theta_M on a cell face (N theta_M / 2 pi an integer), when theta_M is a
-    rational multiple of pi (30deg, 45deg, 60deg, ...).  The kernel jumps at |d| = theta_M;
+    rational multiple of pi (30deg, 45deg, 60deg, ...).  The kernel jumps at ``|d|`` = theta_M;
     on such grids the error falls cleanly as N^-2 (measured: ratio 3.95-4.0 per doubling),
     on others it wanders at the 1e-4 level."""
     if scene.geometry.dim != 2 or scene.kernel.kind != "law":

@@ -237,7 +237,8 @@ def test_dask_cluster_gives_the_local_numbers_bit_for_bit(tmp_path):
                                   dashboard_address=None) as cluster:
         for scene, n, extra in (("annealed", "12000", ["--set", "geometry.height=40"]),
                                 ("fig4", "8", ["--set", "geometry.height=60"])):
-            common = ["simulate", scene, "--samples", n, "--seed", "11", "--json"] + extra
+            # one folder per path for both scenes: the second run replaces the first (--force)
+            common = ["simulate", scene, "--samples", n, "--seed", "11", "--json", "--force"] + extra
             assert main(common + ["--scheduler", cluster.scheduler_address, "--out", str(tmp_path / "c")]) == 0
             assert main(common + ["--out", str(tmp_path / "l")]) == 0
             with np.load(tmp_path / "c" / "results.npz") as a, np.load(tmp_path / "l" / "results.npz") as b:

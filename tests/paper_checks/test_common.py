@@ -58,3 +58,43 @@ def test_telegraph_density_has_unit_mass_and_the_diffusive_limit():
     tau = Dfit / c0 ** 2
     assert w["telegraph"][0] ** 2 == pytest.approx(2 * Dfit * (h - tau * (1 - math.exp(-h / tau))), rel=1e-12)
     assert w["diffusive"][0] == pytest.approx(math.sqrt(2 * Dfit * h), rel=1e-12)
+
+
+def test_decide_three_ways():
+    from chainsplit.paper_checks.common import decide
+    assert decide(0.31, 0.1) == "PASS" and decide(-0.31, 0.1) == "FAIL"
+    assert decide(0.29, 0.1) == "UNDECIDED" and decide(-0.29, 0.1) == "UNDECIDED"
+    assert decide(1.0, float("nan")) == "UNDECIDED"
+    with pytest.raises(ValueError, match="status must be one of"):
+        Check("n", "c", "", 1.0, 0.0, "MAYBE", "rule")
+
+
+def _synthetic_checks():
+    mk = lambda name, status, **kw: Check(name, "claim", "paper says", 1.0, 0.1, status, "rule", **kw)  # noqa: E731
+    return [mk("agrees", "PASS", group="limits_poisson"),
+            mk("refuted", "FAIL", finding="the paper's number is not reached", group="bottom_integral"),
+            mk("broken", "FAIL", group="bottom_integral"),
+            mk("close call", "UNDECIDED", group="fig5_width"),
+            mk("closure", "MEASURED", derived="1.52 (P1)", group="nu_layer",
+               figures=["fig6_poisson.png", "fig6_poisson.pdf"])]
+
+
+def test_report_opens_with_a_summary_that_sorts_the_fails(tmp_path):
+    from chainsplit.paper_checks.common import count
+    from chainsplit.paper_checks.report import write
+    checks = _synthetic_checks()
+    assert count(checks) == "1 PASS, 2 FAIL, 1 UNDECIDED, 1 MEASURED"
+    write(checks, {"limits_poisson": 1.0}, True, tmp_path)
+    text = (tmp_path / "report.md").read_text()
+    summary = text[text.index("## Summary"):text.index("## All checks")]
+    physics = summary[summary.index("**FAIL, physics**"):summary.index("**FAIL, unexpected**")]
+    assert "refuted: the paper's number is not reached" in physics and "broken" not in physics
+    assert "- broken" in summary[summary.index("**FAIL, unexpected**"):]
+    assert "close call" in summary[summary.index("**UNDECIDED**"):]
+    # one line per group, with its counts in the order PASS, FAIL, UNDECIDED, MEASURED
+    assert "| bottom_integral | The integral of the bottom stress" in summary
+    assert "| 0 | 2 | 0 | 0 |" in summary
+    # the derived value has its own column; a PDF is linked, never embedded as an image
+    assert "| paper | derived | measured |" in text and "| 1.52 (P1) |" in text
+    assert "![closure](fig6_poisson.png)" in text and "[fig6_poisson.pdf](fig6_poisson.pdf)" in text
+    assert "![closure](fig6_poisson.pdf)" not in text

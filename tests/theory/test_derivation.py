@@ -67,3 +67,34 @@ def test_cli_derive(tmp_path, capsys):
 def test_cli_derive_bad_dim(capsys):
     assert main(["derive", "--dim", "1"]) == 2
     assert "dim must be an integer >= 2" in capsys.readouterr().err
+
+
+def test_document_uses_physicists_notation_and_prose_for_every_step():
+    from chainsplit.theory import derive
+    from chainsplit.theory.report import to_latex, to_markdown
+    d = derive()
+    md = to_markdown(d)
+    for ascii_name in ("divJ", "gradJ", "divsigma", "lam ", "delta_ab", "<(n.n)"):
+        assert ascii_name not in md, ascii_name
+    for tex in (r"\lambda", r"\nabla\cdot J", r"\partial_a J_b", r"\partial_b \sigma_{ab}", r"\delta_{ab}"):
+        assert tex in md, tex
+    assert all(s.title.strip() for s in d.steps)
+    # B as a reader writes it, and the printed formula the derived nu is compared with
+    assert r"B = \frac{D a_2 - a_0}{D - 1}" in md
+    assert r"\nu_{\mathrm{paper}} =" in md and md.index(r"\nu_{\mathrm{paper}} =") < md.index(r"\nu - \nu_{\mathrm{paper}} = 0")
+    # the first moment's cancellation is shown: with a1 = 1 it is equilibrium
+    eq = d.step("equilibrium")
+    assert str(eq.lhs) == "divsigma_a" and str(eq.rhs) == "F0_a"
+    assert "$" not in to_latex(d).split(r"\begin{document}")[0]
+
+
+def test_tidy_display_keeps_the_value():
+    # every displayed equation with collected terms still equals its step (numerically, at
+    # random points, from the LaTeX re-parsed would need a parser: compare the grouped sums)
+    import sympy as sp
+    from chainsplit.theory import derive
+    d = derive()
+    for key in ("moment_2", "constitutive"):
+        s = d.step(key)
+        parts = sp.collect(sp.expand(s.rhs), list(s.collect), evaluate=False)
+        assert sp.simplify(sum(k * v for k, v in parts.items()) - s.rhs) == 0
