@@ -31,10 +31,62 @@ def _rate(scene, samples, repeats):
     return statistics.median(rates), min(rates), max(rates)
 
 
-def _annealed(**eff):
-    return from_dict({"geometry": {"width": 400.0, "height": 200.0},
+def _annealed(width: float = 400.0, height: float = 200.0, **eff):
+    return from_dict({"geometry": {"width": float(width), "height": float(height)},
                       "medium": {"kind": "annealed"},
                       "effects": {"merging": False, "small_forces": "none", "cutoff": 0.0} | eff}, "bench-annealed")
+
+
+def _exponent(per: dict) -> float:
+    """Slope of log(cost) against log(size): the fitted scaling exponent."""
+    return float(np.polyfit(np.log(list(per)), np.log(list(per.values())), 1)[0])
+
+
+def scaling(quick: bool = False) -> dict:
+    """Cost per sample against h and 2w for both engines (each over a factor 8), and the
+    parallel efficiency from 1 to 2 workers (t_1 / (2 t_2), 1 is perfect)."""
+    out: dict = {}
+    n_ann = 16384 if quick else 65536
+    for label, values, make in (("h", (50, 100, 200, 400), lambda v: _annealed(height=v, branching="sample")),
+                                ("2w", (100, 200, 400, 800), lambda v: _annealed(width=v, branching="sample"))):
+        per = {}
+        for v in values:
+            sc = make(v)
+            run(sc, 4096, seed=0)
+            t, _ = _timed(sc, n_ann, repeats=3)
+            per[v] = t / n_ann
+        out[f"annealed_seconds_per_sample_by_{label}"] = per
+        out[f"annealed_cost_exponent_in_{label}"] = _exponent(per)
+    per = {}
+    for v in (125, 250, 500, 1000):   # absorbing box, Figure 4's scene at h = 100
+        sc = load("fig4", ["geometry.height=100", f"geometry.width={v}"])
+        run(sc, 1, seed=0)
+        t, _ = _timed(sc, 32, repeats=1)
+        per[v] = t / 32
+    out["frozen_seconds_per_sample_by_2w"] = per
+    out["frozen_cost_exponent_in_2w"] = _exponent(per)
+    # the fixed cost of an annealed run (intercept of time against samples) and the rate at
+    # the margin (collisions added over time added between the two largest runs), in memory
+    sc = _annealed(branching="sample")
+    sizes = (4096, 16384, 65536, 1 << 18) if quick else (4096, 16384, 65536, 1 << 18, 1 << 20)
+    ts, evs = [], []
+    for n in sizes:
+        t, r = _timed(sc, n, repeats=3)
+        ts.append(t)
+        evs.append(float(r.per_sample("events").sum()))
+    slope, icpt = np.polyfit(sizes, ts, 1)
+    out["annealed_run_seconds_by_samples"] = dict(zip(sizes, ts))
+    out["annealed_fixed_cost_seconds"] = float(icpt)
+    out["annealed_margin_collisions_per_s"] = (evs[-1] - evs[-2]) / (ts[-1] - ts[-2])
+    # parallel efficiency: the same run on 1 and on 2 worker processes (process start-up,
+    # pickling and the parent's reduction included)
+    for label, sc, n in (("annealed", _annealed(branching="sample"), 1 << (18 if quick else 20)),
+                         ("frozen", load("fig4", ["geometry.height=200"]), 64 if quick else 200)):
+        t1, _ = _timed(sc, n, workers=1, repeats=1)
+        t2, _ = _timed(sc, n, workers=2, repeats=1)
+        out[f"{label}_parallel_seconds_1_and_2_workers"] = f"{t1:.3g} / {t2:.3g}"
+        out[f"{label}_parallel_efficiency_2_workers"] = t1 / (2 * t2)
+    return out
 
 
 def mc_bench(quick: bool = False) -> dict:
@@ -53,7 +105,7 @@ def mc_bench(quick: bool = False) -> dict:
         out[f"annealed_{label}_collisions_per_s"] = med
         out[f"annealed_{label}_collisions_per_s_low_high"] = f"{lo:.4g} / {hi:.4g}"
     # frozen with merging (Figure 4's scene, f_c = 1e-5): cost against h, and each effect
-    hs = (50, 100, 200) if quick else (50, 100, 200, 400)
+    hs = (50, 100, 200, 400)   # a factor 8
     per = {}
     for h in hs:
         sc = load("fig4", [f"geometry.height={h}"])
@@ -89,6 +141,7 @@ def mc_bench(quick: bool = False) -> dict:
         t, r = _timed(load("fig4"), 1000, workers=2, repeats=1)
         out["fig4_h400_1000_samples_2_workers_seconds"] = t
         out["fig4_h400_unsettled_of_1000"] = int(np.sum(r.per_sample("unsettled")))
+    out.update(scaling(quick))
     out["max_rss_MB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     out["max_rss_children_MB"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     return out
@@ -96,11 +149,30 @@ def mc_bench(quick: bool = False) -> dict:
 
 def write_report(res: dict, path) -> None:
     lines = ["# Monte Carlo throughput (medians, this run)", "", "| measure | value |", "|---|---|"]
+    scal = [("annealed (branch sampling)", "h", "annealed_cost_exponent_in_h", "annealed_seconds_per_sample_by_h"),
+            ("annealed (branch sampling)", "2w", "annealed_cost_exponent_in_2w", "annealed_seconds_per_sample_by_2w"),
+            ("frozen, absorbing (fig4)", "h", "frozen_cost_exponent_in_h", "frozen_seconds_per_sample_by_h"),
+            ("frozen, absorbing (fig4, h = 100)", "2w", "frozen_cost_exponent_in_2w", "frozen_seconds_per_sample_by_2w"),
+            ("frozen, periodic (confined-frozen)", "h", "periodic_frozen_cost_exponent_in_h",
+             "periodic_frozen_seconds_per_sample_by_h"),
+            ("frozen, periodic (confined-frozen, h = 100)", "2w", "periodic_frozen_cost_exponent_in_2w",
+             "periodic_frozen_seconds_per_sample_by_2w")]
+    table = ["", "## Scaling (cost per sample against size, fitted exponent)", "",
+             "| engine | size | range | exponent |", "|---|---|---|---|"]
+    for name, var, ek, pk in scal:
+        if ek in res and pk in res:
+            lo, hi = min(res[pk]), max(res[pk])
+            table.append(f"| {name} | {var} | {lo:g} to {hi:g} (x{hi / lo:g}) | {res[ek]:.3g} |")
+    table += ["", "| engine | seconds on 1 / 2 workers | parallel efficiency t1 / (2 t2) |", "|---|---|---|"]
+    for eng in ("annealed", "frozen"):
+        if f"{eng}_parallel_efficiency_2_workers" in res:
+            table.append(f"| {eng} | {res[eng + '_parallel_seconds_1_and_2_workers']} | "
+                         f"{res[eng + '_parallel_efficiency_2_workers']:.2f} |")
     for k, v in res.items():
         if isinstance(v, dict):
-            var = "2w" if k.endswith("_2w") else "h"
+            var = "2w" if k.endswith("_2w") else ("samples" if k.endswith("_samples") else "h")
             v = ", ".join(f"{var}={a}: {b:.3g} s" for a, b in v.items())
         elif isinstance(v, float):
             v = f"{v:.4g}"
         lines.append(f"| {k} | {v} |")
-    path.write_text("\n".join(lines) + "\n")
+    path.write_text("\n".join(lines + table) + "\n")
