@@ -253,6 +253,11 @@ def validate(s: Scene) -> None:
     if (not isinstance(t.field_cells, (list, tuple)) or len(t.field_cells) != 2
             or not all(isinstance(c, int) and 1 <= c <= 2000 for c in t.field_cells)):
         _fail("tallies.field_cells", t.field_cells, "[nx, nz], integers in [1, 2000]")
+    if m.kind != "frozen":   # keys that only a frozen network reads: refused, not ignored
+        for key, value, default in (("effects.order", e.order, "fifo"), ("effects.start_in_disc", e.start_in_disc, "hit"),
+                                    ("medium.discs", m.discs, "straddle")):
+            if value != default:
+                _fail(key, value, f"only for a frozen medium (this one is {m.kind}: leave it at {default!r})")
     if t.order_check and m.kind != "frozen":
         _fail("tallies.order_check", True, "only for a frozen medium")
     if t.merging_stats and m.kind != "frozen":

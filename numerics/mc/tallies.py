@@ -400,9 +400,11 @@ def ratio_of_means(a: np.ndarray, b: np.ndarray) -> Estimate:
 def stress_ratio_mid(result: dict) -> Estimate:
     """sigma_xx / sigma_zz over the middle fifth of the depth (:func:`ratio_of_means` of
     the samples' mid-layer sums).  Frozen samples that did not settle are left out (their
-    state is not a network)."""
+    state is not a network); when none settled there is no ratio: NaN."""
     m = result["mid_sigma"]
-    if "unsettled" in result and np.any(result["unsettled"]) and not np.all(result["unsettled"]):
+    if "unsettled" in result and np.any(result["unsettled"]):
+        if np.all(result["unsettled"]):
+            return Estimate(float("nan"), float("nan"))
         m = m[~result["unsettled"].astype(bool)]
     return ratio_of_means(m[:, 0], m[:, 1])
 
@@ -436,7 +438,11 @@ def summarize(result: dict, samples: int, seconds: float, uniform_load: bool = F
             out[key] = int(np.sum(d[key]))
     if "mid_sigma" in d and uniform_load:
         est = stress_ratio_mid(d)
-        out["stress_ratio_mid"], out["stress_ratio_mid_error"] = est.mean, est.error
+        if math.isfinite(est.mean):
+            out["stress_ratio_mid"], out["stress_ratio_mid_error"] = est.mean, est.error
+        else:   # JSON has no NaN: no number, and why
+            out["stress_ratio_mid"] = out["stress_ratio_mid_error"] = None
+            out["stress_ratio_mid_note"] = "no sample settled: an unsettled state is not a network"
     if np.any(unsettled):
         out["ledger_residual_unsettled"] = float(np.max(d["ledger_residual"][unsettled]))
         if "bottom_integral" in d and np.sum(~unsettled) > 1:

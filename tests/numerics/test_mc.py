@@ -366,3 +366,11 @@ def test_a_source_chain_starting_inside_a_disc(rule, hit):
     assert (first[0, C_TARGET] == 0) == hit
     if not hit:
         assert first[0, C_TARGET] == 1   # it goes on to the next disc below
+
+
+def test_frozen_only_keys_are_refused_for_an_annealed_medium():
+    from chainsplit.numerics.mc.scene import load as load_scene
+    for key, value in (("effects.order", "depth"), ("effects.start_in_disc", "ignore"), ("medium.discs", "inside")):
+        with pytest.raises(SceneError, match=f"{key} = '{value}' is not allowed: only for a frozen medium"):
+            load_scene("annealed", [f"{key}={value}"])
+        load_scene("fig4", [f"{key}={value}"])   # a frozen medium takes it

@@ -76,3 +76,6 @@ def test_stress_ratio_mid_leaves_unsettled_samples_out():
     # the delta-method error against the spread of the ratio over bootstrap resamples
     boot = [a[keep][i].mean() / b[keep][i].mean() for i in (rng.integers(0, 399, 399) for _ in range(2000))]
     assert est.error == pytest.approx(np.std(boot), rel=0.1)
+    # none settled: no network, so no ratio
+    none = stress_ratio_mid({"mid_sigma": mid_bad, "unsettled": np.ones(400, bool)})
+    assert np.isnan(none.mean) and np.isnan(none.error)
