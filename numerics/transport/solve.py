@@ -63,7 +63,33 @@ def _check(scene: Scene, angles: int | None, cells: int | None) -> tuple[int, in
     c = DEFAULT_CELLS["slab" if slab else "box"] if cells is None else cells
     if isinstance(c, bool) or not isinstance(c, int) or not 1 <= c <= 10000:
         raise SceneError(f"cells = {c!r} (per mean free path) is not allowed: an integer in [1, 10000]")
+    _check_size(scene, n, c, slab)
     return n, c
+
+
+#: the largest grid the solver is allowed to build: cells x directions (about 8 arrays of
+#: that size are alive at once, so 2e8 is some 13 GB)
+MAX_GRID = 2e8
+
+
+def _check_size(scene: Scene, n: int, c: int, slab: bool) -> None:
+    """Refuse, before anything is allocated, a grid that cannot fit in memory, naming the
+    geometry key that makes it large and the largest value allowed."""
+    g, lam = scene.geometry, scene.mean_free_path
+    cell = lam / c
+    if slab:
+        size = _cells(scene, c) * n
+        per_height = c / lam * n
+        extra = ""
+    else:
+        size = max(2.0, g.width / cell) * max(2.0, g.height / cell) * n
+        per_height = size / g.height
+        extra = f" x geometry.width = {g.width:g}"
+    if size > MAX_GRID:
+        raise SceneError(f"geometry.height = {g.height:g}{extra} needs a grid of {size:.3g} cells x directions "
+                         f"({n} directions, {c} cells per mean free path {lam:.4g}); at most {MAX_GRID:.0e} fit: "
+                         f"geometry.height must be <= {MAX_GRID / per_height:.4g} here, or use fewer --angles / "
+                         "--cells")
 
 
 def angular_grid(scene: Scene, n: int):

@@ -258,3 +258,11 @@ def test_aligned_angles_and_extrapolation():
     assert r.extrapolation_error > abs(r.stress_ratio_mid() - fine.stress_ratio_mid())
     with pytest.raises(SceneError, match="--extrapolate"):
         transport(load("confined", ["splitting.theta_max=0.5"]), extrapolate=True)
+
+
+def test_a_grid_too_large_is_refused_before_anything_is_allocated():
+    from chainsplit.numerics.mc.scene import SceneError, load
+    from chainsplit.numerics.transport import transport as solve
+    for name, h in (("confined", 1e9), ("annealed", 1e6)):
+        with pytest.raises(SceneError, match=r"geometry.height = 1e\+0[69].*geometry.height must be <="):
+            solve(load(name, [f"geometry.height={h}"]))
