@@ -168,7 +168,7 @@ def write_report(rows: list[Row], out: Path) -> list[Path]:
         ax.legend(fontsize=7)
     axes[0].set_ylabel("relative error of nu (floored at 1e-120)")
     fig.tight_layout()
-    fig.savefig(out / "bench_accuracy.png", dpi=130)
+    fig.savefig(out / "bench_accuracy.png", dpi=130, bbox_inches="tight")
     plt.close(fig)
     return [out / "bench_accuracy.md", out / "bench_accuracy.png"]
 

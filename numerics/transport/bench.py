@@ -117,6 +117,6 @@ def write_report(res: dict, out: Path) -> list[Path]:
         ax.grid(True, which="both", alpha=0.3)
         ax.legend()
     fig.tight_layout()
-    fig.savefig(out / "bench_transport.png", dpi=130)
+    fig.savefig(out / "bench_transport.png", dpi=130, bbox_inches="tight")
     plt.close(fig)
     return [out / "bench_transport.md", out / "bench_transport.png"]

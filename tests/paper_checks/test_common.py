@@ -98,3 +98,22 @@ def test_report_opens_with_a_summary_that_sorts_the_fails(tmp_path):
     assert "| paper | derived | measured |" in text and "| 1.52 (P1) |" in text
     assert "![closure](fig6_poisson.png)" in text and "[fig6_poisson.pdf](fig6_poisson.pdf)" in text
     assert "![closure](fig6_poisson.pdf)" not in text
+
+
+def test_figure6_says_which_curves_coincide(tmp_path, monkeypatch):
+    # in 2-D the uniform-angle and uniform-cap laws are the same law (sin^(D-2) = 1), so
+    # their curves coincide; in 3-D they differ.  The legend must say so, once per D.
+    import matplotlib.pyplot as plt
+    from chainsplit.paper_checks import fig6_poisson
+    labels = []
+    orig = plt.Axes.legend
+
+    def spy(self, *a, **k):
+        labels.extend(t for t in self.get_legend_handles_labels()[1])
+        return orig(self, *a, **k)
+
+    monkeypatch.setattr(plt.Axes, "legend", spy)
+    fig6_poisson.plot_nu(dims=[2, 3], laws=["symmetric-uniform-angle", "symmetric-uniform-cap"],
+                         out=tmp_path / "f.png")
+    assert "D = 2, symmetric-uniform-angle = symmetric-uniform-cap (coincide)" in labels
+    assert "D = 3, symmetric-uniform-angle" in labels and "D = 3, symmetric-uniform-cap" in labels
