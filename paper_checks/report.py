@@ -47,15 +47,15 @@ def _cell(v) -> str:
 
 
 def _purpose(name: str) -> str:
-    """The first sentence of a check module's docstring: what that group checks."""
+    """The first paragraph of a check module's docstring: what that group checks."""
     mod = next((m for m in MODULES if m.__name__.split(".")[-1] == name), None)
     doc = (mod.__doc__ or "").strip().split("\n\n")[0].replace("\n", " ") if mod else ""
     return doc.replace("|", "/")
 
 
 def summary(checks, quick: bool) -> list[str]:
-    """The report's opening: what each verdict means, every non-PASS with its meaning, and
-    a line per group of checks."""
+    """The report's opening: what each verdict means, every FAIL (physics or unexpected) and
+    UNDECIDED with its numbers, and a line per group of checks."""
     lines = ["## Summary", "", f"**{count(checks)}.**", ""]
     for status, text in STATUSES.items():
         lines.append(f"- **{status}**: {text}.")
@@ -80,7 +80,7 @@ def summary(checks, quick: bool) -> list[str]:
     groups = list(dict.fromkeys(c.group for c in checks))
     for g in groups:
         got = [c for c in checks if c.group == g]
-        lines.append(f"| {g} | {_purpose(g)} | " + " | ".join(str(sum(c.status == s for c in got)) or ""
+        lines.append(f"| {g} | {_purpose(g)} | " + " | ".join(str(sum(c.status == s for c in got))
                                                             for s in STATUSES) + " |")
     return lines + [""]
 
