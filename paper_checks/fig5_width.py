@@ -116,7 +116,11 @@ def run(ctx: Context) -> list[Check]:
               float(slope), slope_err, verdict(abs(slope - 1) < 3 * slope_err + 0.05),
               "/slope - 1/ < 3 standard errors + 0.05 (the finite window)",
               f"weighted log-log fit of the rms width on |x| < 3h over h = {', '.join(f'{v:g}' for v in hs)} "
-              f"({n} samples each), bootstrap errors", figures=[path]),
+              f"({n} samples each), bootstrap errors", figures=[path],
+              finding=f"over h = {hs[0]:g} to {hs[-1]:g} the width grows as h^{slope:.3f} +- {slope_err:.3f}: faster "
+              f"than h by {(slope - 1) / slope_err:.0f} standard errors, beyond the 0.05 allowed for the finite window "
+              "(the law the paper states holds to within 10 % in the exponent)" if abs(slope - 1) >= 3 * slope_err + 0.05
+              else ""),
         Check("Figure 5 shape: elastic, not Gaussian", "the large-h shape is close to G_e, not Gaussian",
               "closer to G_e", margin, e_diff, decide(margin, e_diff),
               "L1(Gaussian) - L1(G_e) > 3 bootstrap standard errors: PASS; < -3: FAIL; otherwise UNDECIDED",

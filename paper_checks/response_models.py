@@ -120,17 +120,26 @@ def run(ctx: Context) -> list[Check]:
         # the sum of the dropped |f| (the signed vertical component would cancel between
         # chains pointing up and down)
         lost = {k: runs[k].dropped_magnitude() for k in xs}
-        ok = bool(np.all(np.abs(diff) < 3 * err)) and max(float(v.mean) for v in lost.values()) < 0.05
+        worst = max(lost, key=lambda k: float(lost[k].mean))
+        same = bool(np.all(np.abs(diff) < 3 * err))
+        # a run that loses more than 5 % to the cutoff is not the model any more: the two
+        # cannot be compared, so the rule cannot decide (a difference would be the cutoff's)
+        status = "UNDECIDED" if float(lost[worst].mean) >= 0.05 else ("PASS" if same else "FAIL")
+        finding = ("" if status != "FAIL" else
+                   f"merging changes the response at h = {h}: rms width / h by {diff[0]:+.3f} +- {err[0]:.3f} and the "
+                   f"dip by {diff[1]:+.3f} +- {err[1]:.3f}, with less than 5 % of the force dropped in both runs")
         checks.append(Check(
             f"merging negligible (h={h})", "the Boltzmann equation neglects merging (the Y process)",
             "merging is left out of the equation (implicitly: no effect)", f"width/h {diff[0]:+.3f}, dip {diff[1]:+.3f}",
-            f"{err[0]:.3f}, {err[1]:.3f}", verdict(ok),
-            "merging minus no merging, rms width / h and dip G(0)/G(peak), each within 3 bootstrap se, "
-            "with less than 5 % of the force dropped by the cutoff in either run (without merging the "
-            "number of chains grows exponentially with depth and the cutoff takes over)",
+            f"{err[0]:.3f}, {err[1]:.3f}", status,
+            "merging minus no merging, rms width / h and dip G(0)/G(peak): PASS if each is within 3 bootstrap "
+            "se, FAIL otherwise; UNDECIDED when either run drops 5 % of the force or more to the cutoff "
+            "(without merging the number of chains grows exponentially with depth and the cutoff takes over: "
+            f"here {worst} drops {float(lost[worst].mean):.1%} as a sum of |f|, which can exceed 100 % since the "
+            "children of a split carry more than their parent in sum)",
             f"{runs['frozen, merging'].samples} samples with merging, {runs['frozen, no merging'].samples} without; "
             + "; ".join(f"{k}: width/h {v[0][0]:.3f}+-{v[1][0]:.3f}, dip {v[0][1]:.3f}+-{v[1][1]:.3f}, "
-                        f"force dropped by the cutoff (sum of |f|) {float(lost[k].mean):.2%} +- {float(lost[k].error):.2%}" for k, v in xs.items()), extra={"difference": diff.tolist(), "error": err.tolist()}))
+                        f"force dropped by the cutoff (sum of |f|) {float(lost[k].mean):.2%} +- {float(lost[k].error):.2%}" for k, v in xs.items()), extra={"difference": diff.tolist(), "error": err.tolist()}, finding=finding))
     fig.suptitle("Response at depth: annealed (Boltzmann) and frozen with / without merging, against G_e",
                  fontsize=10)
     stamp(fig, "independent-angles, theta_M = 30deg, rho_d = 0.028 / a^2 (lambda = 17.9 a), unit load at the top "
