@@ -99,7 +99,10 @@ def run(ctx: Context) -> list[Check]:
     lhs, rhs = lam * mc["divJ"][bulk], (a0 - 1) * F["p"].mean[bulk]
     err = float(mc["ratio"] * math.sqrt(np.sum(ej[bulk] ** 2) / np.sum(lhs) ** 2
                                         + np.sum(((a0 - 1) * F["p"].error[bulk]) ** 2) / np.sum(rhs) ** 2))
-    exact = transport(s)
+    # the full run's 131 072 samples resolve the box solver's spatial error at its default 8
+    # cells per mean free path (largest |z| 5.1, chi2/dof up to 1.7): 16 cells bring it
+    # below their errors (largest |z| 3.0)
+    exact = transport(s, cells=None if ctx.quick else 16)
     xe = np.linspace(-s.geometry.width / 2, s.geometry.width / 2, nx + 1)
     ze = np.linspace(0.0, s.geometry.height, nz + 1)
     E = {k: exact.cell_average(k, xe, ze) for k in FIELDS}

@@ -184,12 +184,38 @@ class _Slab:
 
 
 def multiplication(ang: AngularGrid, height: float, cells: int = 200, lam: float = 1.0,
-                   tol: float = 1e-10) -> float:
-    """The multiplication eigenvalue k of a slab of thickness ``height``."""
+                   tol: float = 1e-10, start: np.ndarray | None = None, vector: bool = False):
+    """The multiplication eigenvalue k of a slab of thickness ``height``.
+
+    ``start``: a guess of the eigenvector, the flux moments (2, nz', n) on any number of
+    cells nz' (interpolated in depth to this grid); Arnoldi starts from it instead of a
+    flat vector, which changes how fast it converges, not what it converges to.  With
+    ``vector`` the result is (k, the eigenvector as (2, nz, n)) for the next guess.
+    """
     sl = _Slab(ang, height, cells, lam)
-    val = eigs(sl.generation(), k=1, which="LM", tol=tol, maxiter=2000,
-               v0=np.ones(2 * sl.nz * sl.n), return_eigenvectors=False)
-    return float(val[0].real)
+    v0 = np.ones(2 * sl.nz * sl.n) if start is None else _regrid(start, sl.nz).ravel()
+    if not vector:
+        val = eigs(sl.generation(), k=1, which="LM", tol=tol, maxiter=2000, v0=v0, return_eigenvectors=False)
+        return float(val[0].real)
+    val, vec = eigs(sl.generation(), k=1, which="LM", tol=tol, maxiter=2000, v0=v0)
+    v = vec[:, 0].real
+    v = v if v.sum() >= 0 else -v   # the dominant mode is positive: fix its sign
+    return float(val[0].real), v.reshape(2, sl.nz, sl.n)
+
+
+def _regrid(moments: np.ndarray, nz: int) -> np.ndarray:
+    """Flux moments (2, nz', n) on nz' equal cells, interpolated to nz equal cells of the
+    same depth (cell centres; a guess, so accuracy does not matter)."""
+    old = moments.shape[1]
+    if old == nz:
+        return moments
+    zo, zn = (np.arange(old) + 0.5) / old, (np.arange(nz) + 0.5) / nz
+    out = np.empty((2, nz, moments.shape[2]))
+    for a in range(2):
+        for j in range(moments.shape[2]):
+            out[a, :, j] = np.interp(zn, zo, moments[a, :, j])
+    out[1] *= old / nz   # the slope moment scales with the cell width
+    return out
 
 
 def solve_slab(ang: AngularGrid, height: float, cells: int = 200, lam: float = 1.0, force: float = 1.0,
@@ -240,8 +266,12 @@ def critical_thickness(ang: AngularGrid, lam: float = 1.0, cells_per_lambda: int
     if ang.moments[0] <= 1:
         raise ValueError(f"the kernel does not multiply (c_0 = {ang.moments[0]:.6g} <= 1): no critical size")
 
+    guess = [None]   # each Arnoldi solve starts from the last eigenvector (same answer, fewer steps)
+
     def f(H):
-        return multiplication(ang, H, max(40, int(math.ceil(cells_per_lambda * H / lam))), lam) - 1.0
+        k, guess[0] = multiplication(ang, H, max(40, int(math.ceil(cells_per_lambda * H / lam))), lam,
+                                     start=guess[0], vector=True)
+        return k - 1.0
 
     lo, hi = bracket or (0.0, lam)
     if bracket is None:
