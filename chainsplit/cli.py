@@ -150,6 +150,8 @@ def cmd_simulate(args) -> int:
         scene = load(args.scene, args.set)
         out = Path(args.out) if args.out else Path("results") / "simulate" / scene.name
         scene = _against_stored(args, scene, out)
+        if args.samples is None:
+            args.samples = 100
         if args.samples < 1:
             raise ValueError(f"--samples must be >= 1, got {args.samples}")
         if args.workers < 1:
@@ -237,12 +239,8 @@ def _against_stored(args, scene, out: Path):
                     f"{meta.get('samples', '?')} samples)") if meta else ""
             raise UsageError(f"--out {out} holds another run{what}: add --resume to finish it, --force to "
                              "overwrite it, or give another --out")
-        if args.samples is None:
-            args.samples = 100
         return scene
     if not meta:
-        if args.samples is None:
-            args.samples = 100
         return scene   # nothing to resume (or a garbled record, reported by the store)
     stored = meta.get("scene", {})
     if not args.set and stored.get("name") == scene.name:
@@ -253,12 +251,13 @@ def _against_stored(args, scene, out: Path):
         more = f" (and {len(diffs) - 1} more)" if len(diffs) > 1 else ""
         raise UsageError(f"--resume: {out} holds a run with {key} = {a!r}, but this command gives {b!r}{more}; "
                          "give the same settings, or run without --resume into another --out")
-    for name, given in (("seed", args.seed), ("samples", args.samples)):
-        if given is None:
-            setattr(args, name, meta.get(name, 100 if name == "samples" else None))
-        elif name == "seed" and meta.get("seed") is not None and given != meta["seed"]:
-            raise UsageError(f"--resume: {out} holds a run with seed {meta['seed']}, but --seed {given} was given; "
-                             "drop --seed to reuse the stored one")
+    if args.samples is None:
+        args.samples = meta.get("samples")
+    if args.seed is None:
+        args.seed = meta.get("seed")
+    elif meta.get("seed") is not None and args.seed != meta["seed"]:
+        raise UsageError(f"--resume: {out} holds a run with seed {meta['seed']}, but --seed {args.seed} was given; "
+                         "drop --seed to reuse the stored one")
     return scene
 
 

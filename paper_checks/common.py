@@ -123,11 +123,12 @@ def plt():
 LENGTH_UNIT = "a"
 
 
-def stamp(fig, text: str, ax=None) -> None:
-    """What a figure was made from (law, theta_M, box, samples), printed under it (under
-    ``ax`` when given: a figure whose axes do not fill it, such as an equal-aspect map)."""
+def stamp(fig, text: str, ax=None, y: float = 0.0) -> None:
+    """What a figure was made from (law, theta_M, box, samples), printed under it at height
+    ``y`` (figure fraction; below 0 under a legend placed beneath the axes), or under ``ax``
+    when given (a figure whose axes do not fill it, such as an equal-aspect map)."""
     if ax is None:
-        fig.text(0.5, 0.0, text, ha="center", va="top", fontsize=8, wrap=True)
+        fig.text(0.5, y, text, ha="center", va="top", fontsize=8, wrap=True)
     else:
         ax.annotate(text, xy=(0.5, 0.0), xycoords="axes fraction", xytext=(0, -34), textcoords="offset points",
                     ha="center", va="top", fontsize=8, wrap=True)

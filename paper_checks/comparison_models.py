@@ -78,10 +78,8 @@ def profiles(rows, c0: float, Dd: float, path) -> None:
     handles, labels = axes[0][0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=5, fontsize=8)
     fig.suptitle("Bottom response against the comparison models (diffusion constant fitted at the smallest h)")
-    stamp_y = -0.08
-    fig.text(0.5, stamp_y, f"frozen medium with merging, independent-angles, theta_M = 30deg, box 2w = 2400 "
-             f"{LENGTH_UNIT}, {rows[0][3].samples} samples per depth; lengths in units of the defect radius a",
-             ha="center", va="top", fontsize=8)
+    stamp(fig, f"frozen medium with merging, independent-angles, theta_M = 30deg, box 2w = 2400 {LENGTH_UNIT}, "
+          f"{rows[0][3].samples} samples per depth; lengths in units of the defect radius a", y=-0.08)
     fig.tight_layout()
     save(fig, path)
 

@@ -33,18 +33,26 @@ def _window_width(g, x, h):
     return profile_width(x[win], g[win])
 
 
-def _distances(per: np.ndarray, x: np.ndarray, h: float) -> tuple[float, float]:
-    """L1 distances of the mean bottom profile of ``per`` (samples, bins) to G_e and to the
-    Gaussian of the same rms width, all three normalized on |x| <= 3h."""
+def _shapes(per: np.ndarray, x: np.ndarray, h: float):
+    """On the window |x| <= 3h: the window, the bin width, the mean bottom profile of ``per``
+    (samples, bins) normalized to unit area, G_e and the Gaussian of the profile's rms width
+    (both normalized the same way), and the profile's normalization."""
     win = np.abs(x) <= 3 * h
     dx = x[1] - x[0]
     g = per.mean(axis=0)[win]
-    gn = g / (g.sum() * dx)
+    norm = g.sum() * dx
     ge = elastic(x[win], h)
     ge /= ge.sum() * dx
     s = profile_width(x[win], g)
     gg = np.exp(-x[win] ** 2 / (2 * s * s))
     gg /= gg.sum() * dx
+    return win, dx, g / norm, ge, gg, norm
+
+
+def _distances(per: np.ndarray, x: np.ndarray, h: float) -> tuple[float, float]:
+    """L1 distances of the mean bottom profile of ``per`` to G_e and to the Gaussian of the
+    same rms width, all three normalized on |x| <= 3h."""
+    _, dx, gn, ge, gg, _ = _shapes(per, x, h)
     return float(np.sum(np.abs(gn - ge)) * dx), float(np.sum(np.abs(gn - gg)) * dx)
 
 
@@ -66,16 +74,8 @@ def run(ctx: Context) -> list[Check]:
     boot = np.array([_distances(per[rng.integers(0, per.shape[0], per.shape[0])], x, h) for _ in range(200)])
     e_el, e_ga = boot.std(axis=0)
     e_diff = float(np.std(boot[:, 1] - boot[:, 0]))
-    win = np.abs(x) <= 3 * h
-    dx = x[1] - x[0]
-    g = per.mean(axis=0)[win]
-    gn = g / (g.sum() * dx)
-    gerr = per[:, win].std(axis=0, ddof=1) / np.sqrt(per.shape[0]) / (g.sum() * dx)
-    ge = elastic(x[win], h)
-    ge /= ge.sum() * dx
-    s = profile_width(x[win], g)
-    gg = np.exp(-x[win] ** 2 / (2 * s * s))
-    gg /= gg.sum() * dx
+    win, dx, gn, ge, gg, norm = _shapes(per, x, h)
+    gerr = per[:, win].std(axis=0, ddof=1) / np.sqrt(per.shape[0]) / norm
     n = r.samples
     p = plt()
     fig, (a1, a2) = p.subplots(1, 2, figsize=(11, 4.6))
