@@ -10,7 +10,7 @@ from functools import lru_cache
 
 import sympy as sp
 
-from . import elasticity, hierarchy, kernel, sphere
+from . import elasticity, hierarchy, kernel, merging, sphere
 from .indices import D
 
 
@@ -203,6 +203,7 @@ def _derive(dim: sp.Expr) -> Derivation:
                    r"homogeneous of degree 0 in $\alpha, \beta$).", sp.Symbol("nu_weak"), lim["weak"]))
     st.append(Step("strong_limit", r"Strong scattering: $a_0 \to \infty$.", sp.Symbol("nu_strong"),
                    lim["strong"]))
+    st.extend(_merging_steps())
     results = {
         "dim": D, "K1": g["K1"], "K2": g["K2"], "A": sc["A"], "B": sc["B"],
         "pressure": elasticity.pressure(), "Lambda": lm["Lambda"], "M": lm["M"],
@@ -210,8 +211,49 @@ def _derive(dim: sp.Expr) -> Derivation:
         "poisson_alpha_beta": elasticity.poisson_alpha_beta(),
         "poisson_bounds": [b["lower"], b["upper"]], "bounds_proven": b["proven_nonnegative"],
         "weak_limit": lim["weak"], "strong_limit": lim["strong"],
+        "merging_fixed_point": merging.fixed_point(), "merging_fractions": list(merging.fractions()),
+        "merging_bounded_efficiency": merging.bounded_efficiency(),
     }
     return Derivation(D, tuple(st), results)
+
+
+MERGING_NOTE = ("The paper gives no theory of its merging network; these steps are this package's mean-field "
+                "theory (docs/physics.md §9), held against the frozen model in the paper check "
+                "merging_theory.")
+
+
+def _merging_steps() -> list[Step]:
+    """The mean-field theory of the frozen network with merging (``merging.py``)."""
+    g = merging
+    mu = g.mu
+    return [
+        Step("merge_outputs", r"Merging, mean field: the number $m$ of chains reaching a defect is Poisson with mean "
+             r"$\mu = \sigma \Lambda$ (cross-section $\sigma$, chain length per volume $\Lambda$); a defect "
+             r"emits none ($m = 0$), two ($m = 1$, a split) or one ($m \ge 2$, a merge), on average",
+             sp.Function("g")(mu), g.outputs(), MERGING_NOTE),
+        Step("merge_balance", r"Chains created minus chains ended per defect ($E[m] = \mu$ end there):",
+             sp.Function("g")(mu) - mu, g.balance()),
+        Step("merge_fixed_point", r"Its nonzero root: the steady population, whatever the split law, the density "
+             r"and the dimension.", sp.Symbol("mu_star"), g.fixed_point()),
+        Step("merge_stability", r"The balance's slope there is negative: a perturbed population returns to "
+             r"$\mu^*$ (at $\mu = 0$ it is $+1$: the linear theory's growth).",
+             sp.Symbol("g_prime_star"), g.stability()),
+        Step("merge_fractions", r"Free, splitting and merging defects at $\mu^*$:",
+             sp.Tuple(*sp.symbols("P_free P_split P_merge")), g.fractions()),
+        Step("merge_incoming", r"Chains meeting at a merging defect, on average ($E[m \mid m \ge 2]$ at $\mu^*$):",
+             sp.Symbol("m_merge"), g.mean_incoming()),
+        Step("merge_density", r"The steady chain length per unit volume, $\Lambda^* = \mu^*/\sigma$:",
+             sp.Symbol("Lambda_star"), g.chain_density()),
+        Step("merge_relaxation", r"A laterally uniform population approaches $\mu^*$ as $e^{-z/\ell}$, "
+             r"$c_z = \langle |n_z| \rangle$ of the chains:", sp.Symbol("ell"), g.relaxation_length()),
+        Step("merge_growth", r"The zeroth moment with merging, $\nabla\cdot J = \gamma\, p/\lambda$: a chain "
+             r"alone at a defect splits (gain $a_0 - 1$), else it merges and keeps the share $\eta$ of its force "
+             r"(the force-weighted $|\sum f_i| / \sum |f_i|$). Merging conserves the force vector, so the first "
+             r"moment (equilibrium) is unchanged; the second moment needs the pair distribution of merging forces "
+             r"and does not close in $p$, $J$, $\sigma$ alone.", sp.Symbol("gamma"), g.growth()),
+        Step("merge_efficiency", r"A bounded force density ($\gamma = 0$ at $\mu^*$) requires the merging "
+             r"efficiency", sp.Symbol("eta_star"), g.bounded_efficiency()),
+    ]
 
 
 def _concrete(dim: sp.Integer) -> Derivation:

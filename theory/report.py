@@ -19,6 +19,9 @@ NOTATION = {
     "theta1": r"\theta_1", "theta2": r"\theta_2", "w1": "w_1", "w2": "w_2",
     "nu_weak": r"\nu_{\mathrm{weak}}", "nu_strong": r"\nu_{\mathrm{strong}}", "nu_paper": r"\nu_{\mathrm{paper}}",
     "Delta_nu": r"\nu - \nu_{\mathrm{paper}}", "Delta": r"\Delta", "K_1": "K_1", "K_2": "K_2",
+    "mu": r"\mu", "mu_star": r"\mu^*", "eta": r"\eta", "eta_star": r"\eta^*", "c_z": "c_z", "gamma": r"\gamma",
+    "g_prime_star": r"g'(\mu^*) - 1", "Lambda_star": r"\Lambda^*", "ell": r"\ell", "m_merge": r"\bar m_{\mathrm{merge}}",
+    "P_free": r"P_{\mathrm{free}}", "P_split": r"P_{\mathrm{split}}", "P_merge": r"P_{\mathrm{merge}}",
 }
 
 

@@ -67,7 +67,7 @@ def source_chains(s: Scene, rng: np.random.Generator, n_samples: int):
     plane at a random azimuth per sample); ``vertical``: one vertical chain from the top
     centre; ``uniform``: on an annealed medium one vertical chain at a uniformly random
     point of the top per sample (the process is linear, so that is the uniform load), on a
-    frozen medium a comb of vertical chains ``source.spacing`` apart at a random offset,
+    frozen or mean-field medium a comb of vertical chains ``source.spacing`` apart at a random offset,
     sharing the force (merging makes the frozen model nonlinear).
     """
     dim, F = s.geometry.dim, s.source.force
@@ -86,7 +86,7 @@ def source_chains(s: Scene, rng: np.random.Generator, n_samples: int):
             dirs[:, 1] = sign * np.sin(th) * np.sin(phi)
         dirs[:, -1] = np.cos(th)
         return sid, np.zeros((2 * n_samples, dim)), dirs, np.full(2 * n_samples, F / (2 * np.cos(th)))
-    if kind == "uniform" and s.medium.kind == "frozen":
+    if kind == "uniform" and s.medium.kind != "annealed":
         combs = [np.arange(-w + s.source.spacing * rng.random(), w, s.source.spacing) for _ in range(n_samples)]
         sid = np.repeat(np.arange(n_samples), [c.size for c in combs])
         pos = np.zeros((sid.size, dim))

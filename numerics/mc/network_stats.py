@@ -8,6 +8,10 @@ slabs are the rows of ``tallies.field_cells``):
 * ``ms_split``, ``ms_merge``: defects in each slab that split (one incoming chain: Psi)
   and that merge (two or more: Y), per unit area;
 * ``ms_incoming``: merging defects by their number of incoming chains (2, 3, ..., 7 or more);
+* ``ms_merge_in``, ``ms_merge_out``, ``ms_split_in``: per unit area, the sum of ``|f|``
+  reaching the merging defects of each slab, of what leaves them (the resultant), and of
+  ``|f|`` reaching the splitting ones (the merging efficiency eta of ``theory.merging`` is
+  out / in);
 * ``ms_angle_number``, ``ms_angle_force``: the direction of the chains crossing the
   mid-depth plane (angle to the vertical in [-pi, pi], 36 bins), by number and by force;
 * ``ms_bottom_f``: the forces of the chains reaching the bottom, as a histogram of
@@ -24,7 +28,7 @@ ANGLE_BINS = 36
 FORCE_EDGES = np.linspace(-6.0, 2.0, 41)
 MAX_INCOMING = 7
 KEYS = ("ms_crossing", "ms_force", "ms_split", "ms_merge", "ms_incoming", "ms_angle_number", "ms_angle_force",
-        "ms_bottom_f")
+        "ms_bottom_f", "ms_merge_in", "ms_merge_out", "ms_split_in")
 
 
 def sample_stats(chains: np.ndarray, defects: np.ndarray, n_in: np.ndarray, width: float, height: float,
@@ -47,6 +51,16 @@ def sample_stats(chains: np.ndarray, defects: np.ndarray, n_in: np.ndarray, widt
     area = width * height / slabs
     out["ms_split"] = np.bincount(iz[n_in == 1], minlength=slabs) / area
     out["ms_merge"] = np.bincount(iz[n_in >= 2], minlength=slabs) / area
+    tgt, org = chains[:, 1].astype(np.int64), chains[:, 0].astype(np.int64)
+    m = defects.shape[0]
+    on_defect = (tgt >= 0) & (tgt < m)
+    from_defect = (org >= 0) & (org < m)
+    f_in = np.bincount(tgt[on_defect], weights=f[on_defect], minlength=m)
+    f_out = np.bincount(org[from_defect], weights=f[from_defect], minlength=m)
+    merge, split = n_in >= 2, n_in == 1
+    out["ms_merge_in"] = np.bincount(iz[merge], weights=f_in[merge], minlength=slabs) / area
+    out["ms_merge_out"] = np.bincount(iz[merge], weights=f_out[merge], minlength=slabs) / area
+    out["ms_split_in"] = np.bincount(iz[split], weights=f_in[split], minlength=slabs) / area
     k = np.clip(n_in[n_in >= 2], 2, MAX_INCOMING) - 2
     out["ms_incoming"] = np.bincount(k, minlength=MAX_INCOMING - 1).astype(float)
     mid = cross[slabs // 2]
@@ -73,6 +87,9 @@ def summarize(result: dict) -> dict:
         "chains_per_width": [float(v) for v in c],
         "mean_force_per_chain": [float(v) for v in fo / np.where(c > 0, c, np.nan)],
         "merge_fraction": [float(v) for v in mg / np.where(sp_ + mg > 0, sp_ + mg, np.nan)],
+        "merging_efficiency": [float(v) for v in result["ms_merge_out"].sum(axis=0)
+                               / np.where(result["ms_merge_in"].sum(axis=0) > 0, result["ms_merge_in"].sum(axis=0), np.nan)]
+        if "ms_merge_in" in result else None,
         "incoming_at_merges": {str(k + 2) + ("+" if k + 2 == MAX_INCOMING else ""): int(v) for k, v in enumerate(inc)},
         "bottom_force_histogram_log10_edges": [float(v) for v in FORCE_EDGES],
         "bottom_force_histogram": [int(v) for v in result["ms_bottom_f"].sum(axis=0)],

@@ -38,7 +38,7 @@ from .store import RunStore
 __all__ = ["DEFAULT_CHUNK", "POOL_RESTARTS", "RunResult", "WorkerLost", "run"]
 
 #: samples per chunk (the unit of work and of checkpoints), by medium
-DEFAULT_CHUNK = {"annealed": 16384, "frozen": 4}
+DEFAULT_CHUNK = {"annealed": 16384, "frozen": 4, "mean-field": 256}
 #: how many times a broken process pool is replaced before the run gives up
 POOL_RESTARTS = 2
 
@@ -52,12 +52,17 @@ def engine(scene: Scene):
     if scene.medium.kind == "annealed":
         from . import annealed
         return annealed
+    if scene.medium.kind == "mean-field":
+        from . import meanfield
+        return meanfield
     from . import frozen
     return frozen
 
 
-def _chunk_task(scene_dict: dict, entropy: int, index: int, n: int, chunk: int) -> tuple[int, dict, float]:
-    """Chunk ``index`` (samples index*chunk ...) in a worker process (top level, so it pickles)."""
+def _chunk_task(scene_dict: dict, entropy: int, index: int, n: int, chunk: int,
+                field=None) -> tuple[int, dict, float]:
+    """Chunk ``index`` (samples index*chunk ...) in a worker process (top level, so it pickles);
+    ``field``: what the engine prepared for the whole run (the mean-field medium's field)."""
     _fault_in_worker(index)
     scene = from_dict(scene_dict, scene_dict.get("name", "scene"))
     eng = engine(scene)
@@ -67,7 +72,7 @@ def _chunk_task(scene_dict: dict, entropy: int, index: int, n: int, chunk: int) 
     rngs = [np.random.Generator(np.random.SFC64(np.random.SeedSequence(entropy, spawn_key=(j,))))
             for j in range(first, first + math.ceil(n / eng.UNIT))]
     t0 = time.perf_counter()
-    res = eng.simulate_chunk(scene, rngs, n)
+    res = eng.simulate_chunk(scene, rngs, n) if field is None else eng.simulate_chunk(scene, rngs, n, field)
     return index, res, time.perf_counter() - t0
 
 
@@ -105,6 +110,8 @@ class RunResult:
     recomputed: dict | None = None
     #: how many times a broken process pool was replaced
     pool_restarts: int = 0
+    #: the mean-field medium's Picard iterations (one dict each), else None
+    field_history: tuple | None = None
 
     def summary(self) -> dict:
         """The JSON record of the run (the CLI prints it with --json)."""
@@ -116,6 +123,8 @@ class RunResult:
             out["recomputed_chunks"] = {str(i): why for i, why in sorted(self.recomputed.items())}
         if self.pool_restarts:
             out["pool_restarts"] = self.pool_restarts
+        if self.field_history:
+            out["mean_field_iterations"] = list(self.field_history)
         return out | tallies.summarize(self.data, self.samples, self.cpu_seconds,
                                        uniform_load=self.scene.source.kind == "uniform") \
             | network_stats.summarize(self.data)
@@ -220,6 +229,10 @@ def run(scene: Scene, samples: int, seed: int | None = None, workers: int = 1,
         from tqdm import tqdm
         bar = tqdm(total=samples, initial=sum(sizes[i] for i in done), unit="sample", file=sys.stderr)
     t0 = time.perf_counter()
+    # what every chunk shares (the mean field), made once from the seed: a resumed run
+    # remakes the same one
+    eng = engine(scene)
+    field = eng.prepare(scene, seed) if hasattr(eng, "prepare") else None
 
     def finish(i, res, sec):
         done[i] = (res, sec)
@@ -231,10 +244,10 @@ def run(scene: Scene, samples: int, seed: int | None = None, workers: int = 1,
     restarts = 0
     if executor is None and workers == 1:
         for i in todo:
-            finish(*_chunk_task(sdict, seed, i, sizes[i], chunk))
+            finish(*_chunk_task(sdict, seed, i, sizes[i], chunk, field))
     elif executor is not None:
         # a user's executor (dask, ...) has its own policy for lost workers
-        futs = [executor.submit(_chunk_task, sdict, seed, i, sizes[i], chunk) for i in todo]
+        futs = [executor.submit(_chunk_task, sdict, seed, i, sizes[i], chunk, field) for i in todo]
         for fu in as_completed(futs):
             finish(*fu.result())
     else:
@@ -243,7 +256,7 @@ def run(scene: Scene, samples: int, seed: int | None = None, workers: int = 1,
             ex = ProcessPoolExecutor(max_workers=workers)
             broken = False
             try:
-                futs = [ex.submit(_chunk_task, sdict, seed, i, sizes[i], chunk) for i in pending]
+                futs = [ex.submit(_chunk_task, sdict, seed, i, sizes[i], chunk, field) for i in pending]
                 for fu in as_completed(futs):
                     try:
                         got = fu.result()
@@ -266,8 +279,11 @@ def run(scene: Scene, samples: int, seed: int | None = None, workers: int = 1,
         bar.close()
     wall = time.perf_counter() - t0
     data = tallies.combine([done[i][0] for i in range(n_chunks)])
+    if field is not None:
+        data.update(field.data())
     result = RunResult(scene, seed, samples, chunk, data, wall, sum(done[i][1] for i in range(n_chunks)),
-                       recomputed=dict(store.recomputed) if store else None, pool_restarts=restarts)
+                       recomputed=dict(store.recomputed) if store else None, pool_restarts=restarts,
+                       field_history=field.history if field is not None else None)
     if store:
         store.finish(data, result.summary())
     return result

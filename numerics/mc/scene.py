@@ -21,7 +21,8 @@ from ..laws import get_law
 #: Random sequential addition of discs saturates at coverage 0.547 (2-D); a denser
 #: frozen medium cannot be placed that way.
 RSA_COVERAGE_2D = 0.547
-SHIPPED = ("fig3", "fig4", "fig5", "annealed", "annealed3d", "confined", "confined3d", "confined-frozen")
+SHIPPED = ("fig3", "fig4", "fig5", "annealed", "annealed3d", "confined", "confined3d", "confined-frozen",
+           "confined-mean-field")
 
 
 class SceneError(ValueError):
@@ -46,11 +47,16 @@ class Source:
 
 @dataclass
 class Medium:
-    kind: str = "frozen"          # 'frozen' defects or 'annealed' free paths
+    kind: str = "frozen"          # 'frozen' defects, 'annealed' free paths, or 'mean-field' (merging, meanfield.py)
     defect_density: float = 0.028
     defect_radius: float = 1.0
     mean_free_path: float | None = None   # annealed; default 1/(2 a rho) (2-D), 1/(pi a^2 rho) (3-D)
     discs: str = "straddle"       # frozen: centres anywhere in the box ('straddle') or discs wholly 'inside'
+    # mean-field: the field grid [nx, nz] ([0, 0]: cells about lambda wide), the
+    # measurements per row of it and the samples each one runs (meanfield.py)
+    mf_cells: list = field(default_factory=lambda: [0, 0])
+    mf_iterations: int = 3
+    mf_samples: int = 64
 
 
 @dataclass
@@ -196,13 +202,13 @@ def validate(s: Scene) -> None:
     _positive("source.spacing", src.spacing)
     if src.kind == "uniform" and src.spacing > g.width:
         _fail("source.spacing", src.spacing, f"at most the width {g.width}")
-    if m.kind not in ("frozen", "annealed"):
-        _fail("medium.kind", m.kind, "'frozen' or 'annealed'")
+    if m.kind not in ("frozen", "annealed", "mean-field"):
+        _fail("medium.kind", m.kind, "'frozen', 'annealed' or 'mean-field'")
     _positive("medium.defect_density", m.defect_density)
     _positive("medium.defect_radius", m.defect_radius)
     if m.mean_free_path is not None:
         _positive("medium.mean_free_path", m.mean_free_path)
-        if m.kind == "frozen":
+        if m.kind != "annealed":
             _fail("medium.mean_free_path", m.mean_free_path,
                   "only for an annealed medium (a frozen medium's follows from its defects)")
     if m.kind == "frozen":
@@ -221,6 +227,7 @@ def validate(s: Scene) -> None:
     if s.kernel.kind not in ("law", "isotropic"):
         _fail("kernel.kind", s.kernel.kind, "'law' or 'isotropic'")
     _positive("kernel.c", s.kernel.c)
+    _check_mean_field(s)
     if s.kernel.kind == "isotropic" and m.kind != "annealed":
         _fail("kernel.kind", "isotropic", "'law' for a frozen medium (its defects split with the law)")
     if e.merging and m.kind == "annealed":
@@ -260,8 +267,37 @@ def validate(s: Scene) -> None:
                 _fail(key, value, f"only for a frozen medium (this one is {m.kind}: leave it at {default!r})")
     if t.order_check and m.kind != "frozen":
         _fail("tallies.order_check", True, "only for a frozen medium")
-    if t.merging_stats and m.kind != "frozen":
-        _fail("tallies.merging_stats", True, "only for a frozen medium (the annealed one has no network)")
+    if t.merging_stats and m.kind == "annealed":
+        _fail("tallies.merging_stats", True, "only for a frozen or mean-field medium (the annealed one does not merge)")
+    if t.network and m.kind != "frozen":
+        _fail("tallies.network", True, "only for a frozen medium (the others have no network to keep)")
+
+
+def _check_mean_field(s: Scene) -> None:
+    """The mean-field medium's own keys, and what it cannot simulate."""
+    m, e = s.medium, s.effects
+    cells_ok = (isinstance(m.mf_cells, (list, tuple)) and len(m.mf_cells) == 2
+                and all(isinstance(c, int) and not isinstance(c, bool) and 0 <= c <= 2000 for c in m.mf_cells))
+    if not cells_ok:
+        _fail("medium.mf_cells", m.mf_cells, "[nx, nz], integers in [0, 2000] (0: about one mean free path a cell)")
+    if not isinstance(m.mf_iterations, int) or not 1 <= m.mf_iterations <= 20:
+        _fail("medium.mf_iterations", m.mf_iterations, "an integer in [1, 20] (measurements per row of the field)")
+    if not isinstance(m.mf_samples, int) or not 2 <= m.mf_samples <= 100_000:
+        _fail("medium.mf_samples", m.mf_samples, "an integer in [2, 100000]")
+    if m.kind != "mean-field":
+        for key, value, default in (("medium.mf_cells", list(m.mf_cells), [0, 0]),
+                                    ("medium.mf_iterations", m.mf_iterations, 3),
+                                    ("medium.mf_samples", m.mf_samples, 64)):
+            if value != default:
+                _fail(key, value, f"only for a mean-field medium (this one is {m.kind}: leave it at {default!r})")
+        return
+    if s.geometry.dim != 2:
+        _fail("geometry.dim", s.geometry.dim, "2 for a mean-field medium (its 3-D version is not implemented)")
+    if e.small_forces == "roulette":
+        _fail("effects.small_forces", "roulette", "'cutoff' or 'none' for a mean-field medium (merging needs "
+              "the chains' true forces)")
+    if e.branching != "full":
+        _fail("effects.branching", e.branching, "'full' for a mean-field medium (it counts the chains)")
 
 
 def from_dict(data: dict, name: str = "scene") -> Scene:

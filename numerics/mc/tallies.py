@@ -69,7 +69,8 @@ class ChunkTally:
         self.box = Box.from_scene(scene)
         d, W = self.box.dim, self.box.n_walls
         self.bins = scene.tallies.bottom_bins if scene.tallies.bottom else 0
-        self.vec = {k: np.zeros((n, d)) for k in ("applied", "dropped", "roulette", "capped")}
+        # "exchange": the mean-field medium's force handed on in merges minus received
+        self.vec = {k: np.zeros((n, d)) for k in ("applied", "dropped", "roulette", "capped", "exchange")}
         # the dropped vector's components cancel between chains pointing up and down, so the
         # size of what the cutoff removes is its own scalar: the sum of the dropped forces
         self.dropped_abs = np.zeros(n)
@@ -133,14 +134,15 @@ class ChunkTally:
 
     # result --------------------------------------------------------------------
     def result(self) -> dict:
-        residual = self.vec["applied"] - self.vec["dropped"] - self.vec["roulette"] - self.vec["capped"]
+        residual = (self.vec["applied"] - self.vec["dropped"] - self.vec["roulette"] - self.vec["capped"]
+                    - self.vec["exchange"])
         for j in range(self.walls.shape[1]):  # numpy's sum over a short middle axis is slow
             residual -= self.walls[:, j]
         norm = np.linalg.norm(self.vec["applied"], axis=1)
         out = {
             "applied": self.vec["applied"], "walls": self.walls,
             "dropped": self.vec["dropped"], "dropped_abs": self.dropped_abs, "roulette": self.vec["roulette"],
-            "capped_force": self.vec["capped"], "capped": self.capped_flag,
+            "capped_force": self.vec["capped"], "capped": self.capped_flag, "exchange": self.vec["exchange"],
             "events": self.n_events,
             "ledger_residual": np.linalg.norm(residual, axis=1) / np.where(norm > 0, norm, 1.0),
             "ledger_residual_vec": residual,
@@ -234,7 +236,7 @@ def _exits(walls_k, row, wall, end, dirs, f, w):  # pragma: no cover - compiled
                        f[i], w, False)
 
 
-SUMMED = ("bottom_sum", "bottom_sumsq", "fields_sum", "fields_sumsq", "n")
+SUMMED = ("bottom_sum", "bottom_sumsq", "fields_sum", "fields_sumsq", "n", "mf_arrivals")
 
 
 def combine(chunks: list[dict]) -> dict:
@@ -428,6 +430,12 @@ def summarize(result: dict, samples: int, seconds: float, uniform_load: bool = F
     out["dropped_mean_force"] = [float(v) for v in d["dropped"].mean(axis=0)]
     if "dropped_abs" in d:
         out["dropped_mean_magnitude"] = float(np.mean(d["dropped_abs"]))
+    if "mf_arrivals" in d:
+        # the mean field's self-consistency: the exchange vanishes on average
+        ex = d["exchange"]
+        out["exchange_mean"] = [float(v) for v in ex.mean(axis=0)]
+        out["exchange_mean_error"] = [float(v) for v in ex.std(axis=0, ddof=1) / math.sqrt(samples)] \
+            if samples > 1 else None
     if "bottom_integral" in d:
         st = convergence(d["bottom_integral"], seconds)
         out["bottom_integral"] = st["mean"]

@@ -1,0 +1,406 @@
+"""The mean-field medium: a direct-simulation Monte Carlo of the kinetic theory with merging.
+
+The equation simulated is the one of ``theory.merging`` (docs/physics.md §9): chains fly
+free paths of mean lambda as in the annealed medium; at the end of each flight the chain
+reaches a defect, and the number K of *other* chains reaching the same defect is Poisson
+with the local mean ``mu(r) = sigma Lambda(r)`` (size-biased: the defect of a chain that
+arrives holds 1 + K chains).  K = 0: the chain splits with the scene's law.  K >= 1: the
+1 + K chains merge into one along their resultant; the partners' forces are drawn from
+the local population of arriving chains (in the manner of Bird's DSMC, which draws
+collision partners from a cell's population), and the arriving chain carries the merged
+chain on with probability 1/(1 + K), else it ends there: so each merging defect emits one
+chain on average, as in the frozen network, and the expected force is conserved.
+
+The local population is a *mean field*: ``mu`` and the partners' force vectors per cell
+of a grid are fixed before the samples run, made self-consistent row by row from the
+top down (:func:`prepare`): each measurement runs ``medium.mf_samples`` samples with the
+current field and measures a row (``mu`` per cell from the arrivals, of which there are
+``rho mu`` per unit area; partners from the recorded arrivals).  The samples of a run are then independent given the field, so seeds, chunks,
+workers and resume behave as for the other engines; the field comes from its own stream
+of the run's seed, and its iteration history goes into the run's record.
+
+The force ledger of a sample has one more term, the *exchange*: force handed on by chains
+that end in a merge minus force received from partners.  It vanishes on average exactly
+when the field is self-consistent; its mean and error are reported.
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from ..jit import kernel
+from ..sampling import W1, W2, child_dirs
+from .geometry import Box, source_chains, wall_distance
+from .network_stats import FORCE_EDGES
+from .scene import Scene
+from .tallies import ChunkTally, score_exit
+
+__all__ = ["FIELD_STREAM", "UNIT", "MeanField", "cells", "prepare", "simulate_chunk"]
+
+UNIT = 64            # samples per random stream
+FIELD_STREAM = 2 ** 40   # spawn key of the field's random stream (far from any unit's)
+DONE, NEED = 0, 1
+ANGLE_BINS, MAX_INCOMING = 36, 7
+# the stack's columns, and the flight buffer's (fields)
+SX, SZ, SNX, SNZ, SF = range(5)
+FL_F, FL_L, FL_X, FL_Z, FL_NX, FL_NZ = range(6)
+# scalar state of a call of _walk
+STACK, POOL_AT, FLIGHTS, RECORDED, EVENTS, BOTTOM_N = range(6)
+
+
+class MeanField(NamedTuple):
+    """The field a run is built on: per cell (row-major, nz rows of nx cells) the mean
+    number ``mu`` of other chains at a defect, and the force vectors of the arrivals
+    measured there (all of them: a subsample's mean is biased low for a skewed force
+    distribution, and that bias does not average out over a run on one field)."""
+
+    nx: int
+    nz: int
+    mu: np.ndarray            # (nx nz,)
+    partners: np.ndarray      # (arrivals, 2): f n_x, f n_z, grouped by cell
+    start: np.ndarray         # (nx nz + 1,) int64: cell c's are partners[start[c]:start[c+1]];
+                              # none: partners copy the arriving chain
+    history: tuple            # per measurement: dict of convergence numbers
+
+    def data(self) -> dict:
+        return {"mf_mu": self.mu.reshape(self.nz, self.nx),
+                "mf_partners": np.diff(self.start).reshape(self.nz, self.nx)}
+
+
+class Grid(NamedTuple):
+    w: float
+    h: float
+    periodic: bool
+    lam: float
+    nx: int
+    nz: int
+    fc: float           # cutoff (0: none)
+    cap: int
+    slabs: int          # depth slabs of the merging statistics (0: off)
+    fields_on: bool
+    record: bool        # record arrivals (Picard iterations)
+
+
+class Scores(NamedTuple):
+    walls: np.ndarray       # (walls, 2) of the sample
+    row: np.ndarray
+    dropped: np.ndarray     # (4,) of the sample: vector (x, z), chains, |f|
+    exchange: np.ndarray    # (4,): given x, z; received x, z
+    arrivals: np.ndarray    # (cells,) of the chunk
+    ms: np.ndarray          # (8, slabs): crossing, force, split, merge, merge in, merge out, split in, -
+    incoming: np.ndarray    # (MAX_INCOMING - 1,)
+    angles: np.ndarray      # (2, ANGLE_BINS)
+    bottom_f: np.ndarray    # forces reaching the bottom (buffer) ...
+    flights: np.ndarray     # (BLOCK, 6)
+    rec: np.ndarray         # (cap, 3): cell, f n_x, f n_z
+
+
+def cells(scene: Scene) -> tuple[int, int]:
+    """The field grid: ``medium.mf_cells`` or, at [0, 0], cells about lambda wide, one
+    column when the layer is laterally uniform (periodic sides under a uniform load)."""
+    nx, nz = scene.medium.mf_cells
+    lam = scene.mean_free_path
+    if nx == 0:
+        uniform = scene.geometry.sides == "periodic" and scene.source.kind == "uniform"
+        nx = 1 if uniform else max(1, round(scene.geometry.width / lam))
+    if nz == 0:
+        nz = max(1, round(scene.geometry.height / lam))
+    return int(nx), int(nz)
+
+
+def _grid(scene: Scene, nx: int, nz: int, record: bool) -> Grid:
+    box, e = Box.from_scene(scene), scene.effects
+    slabs = scene.tallies.field_cells[1] if scene.tallies.merging_stats else 0
+    return Grid(box.half_width, box.height, box.periodic, scene.mean_free_path, nx, nz,
+                e.cutoff if e.small_forces == "cutoff" else 0.0, e.max_events, slabs,
+                bool(scene.tallies.fields) and not record, record)
+
+
+def prepare(scene: Scene, seed: int) -> MeanField:
+    """The self-consistent field of ``scene``, row by row in depth (module docstring).
+
+    A plain Picard iteration of the whole field diverges: at a fixed ``mu`` the chain
+    population is a linear branching process, and a field a little too low anywhere
+    makes it grow exponentially with depth (too high, it dies out), so the next field
+    swings the other way.  The rows are therefore made self-consistent from the top
+    down: rows not yet reached keep ``mu = 1`` with partners copying the arriving chain
+    (the derived fixed point, where the population neither grows nor dies and the force
+    is conserved), and row i is measured ``medium.mf_iterations`` times with the rows
+    above it final.  Each measurement's numbers go into ``history``: the row, the change
+    of its mu, its mu, and the exchange per sample (z component) with its error.
+    """
+    nx, nz = cells(scene)
+    n_cells = nx * nz
+    rng = np.random.Generator(np.random.SFC64(np.random.SeedSequence(seed, spawn_key=(FIELD_STREAM,))))
+    mu = np.ones(n_cells)
+    groups = [np.zeros((0, 2))] * n_cells
+    if not scene.effects.merging:   # no partners ever: the annealed process, chain by chain
+        return MeanField(nx, nz, np.zeros(n_cells), *_pack(groups), ())
+    box = Box.from_scene(scene)
+    area = 2 * box.half_width * box.height / n_cells
+    rho = scene.medium.defect_density
+    history = []
+    n = scene.medium.mf_samples
+    for it in range(scene.medium.mf_iterations):
+        for row in range(nz):
+            cols = slice(row * nx, (row + 1) * nx)
+            out = _run(scene, [rng], n, MeanField(nx, nz, mu, *_pack(groups), ()), record=True)
+            new_mu = out["arrivals"][cols] / (rho * area * n)
+            ex = out["exchange"][:, 1]
+            history.append({"row": row, "iteration": it, "max_change_mu": float(np.max(np.abs(new_mu - mu[cols]))),
+                            "mu_row_mean": float(new_mu.mean()), "exchange_z": float(ex.mean()),
+                            "exchange_z_error": float(ex.std(ddof=1) / math.sqrt(n))})
+            mu = mu.copy()
+            mu[cols] = new_mu
+            rec = out["recorded"]
+            cell = rec[:, 0].astype(np.int64)
+            for c in range(cols.start, cols.stop):
+                groups[c] = rec[cell == c, 1:]
+    return MeanField(nx, nz, mu, *_pack(groups), tuple(history))
+
+
+def _pack(groups: list) -> tuple[np.ndarray, np.ndarray]:
+    """Per-cell arrays of force vectors as one array and the cells' offsets into it."""
+    start = np.zeros(len(groups) + 1, np.int64)
+    start[1:] = np.cumsum([g.shape[0] for g in groups])
+    return np.concatenate(groups) if start[-1] else np.zeros((0, 2)), start
+
+
+def simulate_chunk(scene: Scene, rngs: list, n_samples: int, field: MeanField) -> dict:
+    """``n_samples`` samples on the given field; ``rngs`` one generator per UNIT samples."""
+    return _run(scene, rngs, n_samples, field, record=False)
+
+
+def _run(scene: Scene, rngs: list, n_samples: int, field: MeanField, record: bool) -> dict:
+    grid = _grid(scene, field.nx, field.nz, record)
+    tally = ChunkTally(scene, n_samples, UNIT if not record else n_samples)
+    n_cells = field.nx * field.nz
+    arrivals = np.zeros(n_cells)
+    exchange = np.zeros((n_samples, 4))
+    dropped = np.zeros((n_samples, 4))
+    slabs = max(grid.slabs, 1)
+    ms = np.zeros((n_samples, 8, slabs))
+    incoming = np.zeros((n_samples, MAX_INCOMING - 1))
+    angles = np.zeros((n_samples, 2, ANGLE_BINS))
+    bottom_hist = np.zeros((n_samples, 40))
+    stack = np.empty((1024, 5))
+    flights = np.empty((1 << 14 if grid.fields_on else 1, 6))
+    rec = np.empty((1 << 16 if record else 1, 3))
+    bottom_f = np.empty(1 << 12)
+    recorded = []
+    law, thm = scene.law, scene.theta_max
+    st = np.zeros(6, np.int64)
+    for b, rng in enumerate(rngs):
+        k0 = b * UNIT if not record else 0
+        nb = min(UNIT, n_samples - k0) if not record else n_samples
+        sid, pos, dirs, f = source_chains(scene, rng, nb)
+        tally.applied(sid + k0, f[:, None] * dirs)
+        starts = np.searchsorted(sid, np.arange(nb + 1))
+        splits = law.pool(rng, 4096, thm, 2)
+        for j in range(nb):
+            k = k0 + j
+            src = np.column_stack([pos[starts[j]:starts[j + 1]], dirs[starts[j]:starts[j + 1]],
+                                   f[starts[j]:starts[j + 1]]])
+            if src.shape[0] > stack.shape[0]:
+                stack = np.empty((2 * src.shape[0], 5))
+            stack[:src.shape[0]] = src
+            st[:] = 0
+            st[STACK] = src.shape[0]
+            while True:
+                sc = Scores(tally.walls[k], tally.row, dropped[k], exchange[k], arrivals, ms[k], incoming[k],
+                            angles[k], bottom_f, flights, rec)
+                status = _walk(rng, st, stack, splits, field.mu, field.partners, field.start, grid, sc)
+                if grid.fields_on and st[FLIGHTS]:
+                    fl = flights[:st[FLIGHTS]]
+                    tally.track(np.full(fl.shape[0], k), fl[:, [FL_X, FL_Z]], fl[:, [FL_NX, FL_NZ]], fl[:, FL_F],
+                                fl[:, FL_L], rng)
+                    st[FLIGHTS] = 0
+                if record and st[RECORDED]:
+                    recorded.append(rec[:st[RECORDED]].copy())
+                    st[RECORDED] = 0
+                if status == DONE:
+                    break
+                if st[POOL_AT] >= splits.shape[1]:
+                    splits = law.pool(rng, 16384, thm, 2)
+                    st[POOL_AT] = 0
+                if st[STACK] + 2 > stack.shape[0]:
+                    stack = np.concatenate([stack, np.empty_like(stack)])
+                if st[BOTTOM_N] >= bottom_f.shape[0]:
+                    bottom_f = np.concatenate([bottom_f, np.empty_like(bottom_f)])
+            nbf = int(st[BOTTOM_N])
+            if nbf and grid.slabs:
+                fb = bottom_f[:nbf]
+                bottom_hist[k] = np.histogram(np.log10(fb / fb.mean()), FORCE_EDGES)[0]
+            tally.n_events[k] = st[EVENTS]
+            tally.capped_flag[k] = st[EVENTS] > grid.cap
+            tally.close(k)
+        if record:
+            break
+    tally.vec["dropped"] += dropped[:, :2]
+    tally.dropped_abs += dropped[:, 3]
+    # the exchange closes the ledger: force handed on in merges minus force received
+    tally.vec["exchange"] += exchange[:, :2] - exchange[:, 2:]
+    out = tally.result()
+    out["exchange_parts"] = exchange
+    out["dropped_chains"] = dropped[:, 2]
+    if record:
+        out["arrivals"] = arrivals
+        out["recorded"] = np.concatenate(recorded) if recorded else np.zeros((0, 3))
+        return out
+    out["mf_arrivals"] = arrivals[None, :]
+    if grid.slabs:
+        _merging_stats(out, ms, incoming, angles, bottom_hist, scene)
+    return out
+
+
+def _merging_stats(out, ms, incoming, angles, bottom_hist, scene) -> None:
+    """The frozen engine's merging statistics (``network_stats``), per unit width or area."""
+    width, h = scene.geometry.width, scene.geometry.height
+    area = width * h / ms.shape[2]
+    out["ms_crossing"], out["ms_force"] = ms[:, 0] / width, ms[:, 1] / width
+    out["ms_split"], out["ms_merge"] = ms[:, 2] / area, ms[:, 3] / area
+    out["ms_merge_in"], out["ms_merge_out"], out["ms_split_in"] = ms[:, 4] / area, ms[:, 5] / area, ms[:, 6] / area
+    out["ms_incoming"] = incoming
+    out["ms_angle_number"], out["ms_angle_force"] = angles[:, 0], angles[:, 1]
+    out["ms_bottom_f"] = bottom_hist
+
+
+@kernel
+def _walk(rng, st, stack, splits, mu, partners, start, g, sc):  # pragma: no cover - compiled
+    """Run one sample's chains from the stack until it is empty (DONE) or a resource runs
+    out (NEED: the chain in flight is pushed back; the caller refills and calls again)."""
+    w, h, periodic, lam, fc = g.w, g.h, g.periodic, g.lam, g.fc
+    ns, pi, nf, nr, ev, nb = st[STACK], st[POOL_AT], st[FLIGHTS], st[RECORDED], st[EVENTS], st[BOTTOM_N]
+    npool, nfl, nstack, nrec, nbot = splits.shape[1], sc.flights.shape[0], stack.shape[0], sc.rec.shape[0], \
+        sc.bottom_f.shape[0]
+    slabs = g.slabs
+    status = DONE
+    while ns > 0:
+        ns -= 1
+        x, z, nx, nz, f = stack[ns, SX], stack[ns, SZ], stack[ns, SNX], stack[ns, SNZ], stack[ns, SF]
+        need = False
+        while True:
+            if pi >= npool or nf >= nfl or ns + 2 > nstack or (g.record and nr >= nrec) or nb >= nbot:
+                need = True
+                break
+            ell = lam * rng.standard_exponential()
+            xe, ze = x + ell * nx, z + ell * nz
+            inside = 0.0 <= ze <= h and (periodic or -w <= xe <= w)
+            wall = -1
+            if not inside:
+                tw, wall = wall_distance(x, 0.0, z, nx, 0.0, nz, w, h, True, periodic)
+                ell = min(ell, tw)
+                xe, ze = x + ell * nx, z + ell * nz
+            if g.fields_on:
+                fl = sc.flights
+                fl[nf, FL_F], fl[nf, FL_L], fl[nf, FL_X], fl[nf, FL_Z], fl[nf, FL_NX], fl[nf, FL_NZ] = \
+                    f, ell, x, z, nx, nz
+                nf += 1
+            if slabs:
+                _crossings(sc, z, ze, nx, nz, f, h, slabs)
+            if periodic:
+                xe = (xe + w) % (2 * w) - w
+            if not inside:
+                score_exit(sc.walls, sc.row, wall, xe, 0.0, nx, 0.0, nz, f, w, True)
+                if wall == 1 and slabs:
+                    sc.bottom_f[nb] = f
+                    nb += 1
+                break
+            x, z = xe, ze
+            ev += 1
+            if ev > g.cap:
+                break
+            ix = min(max(int((x + w) / (2 * w) * g.nx), 0), g.nx - 1)
+            iz = min(max(int(z / h * g.nz), 0), g.nz - 1)
+            cell = iz * g.nx + ix
+            sc.arrivals[cell] += 1.0
+            if g.record:
+                sc.rec[nr, 0], sc.rec[nr, 1], sc.rec[nr, 2] = cell, f * nx, f * nz
+                nr += 1
+            k = rng.poisson(mu[cell]) if mu[cell] > 0 else 0
+            js = min(max(int(z / h * slabs), 0), slabs - 1) if slabs else 0
+            if k == 0:
+                if slabs:
+                    sc.ms[2, js] += 1.0
+                    sc.ms[6, js] += f
+                ax, ay, az, bx, by, bz = child_dirs(nx, 0.0, nz, splits, pi, True)
+                w1, w2 = splits[W1, pi], splits[W2, pi]
+                pi += 1
+                f2 = f * w2
+                if f2 >= fc:
+                    stack[ns, SX], stack[ns, SZ], stack[ns, SNX], stack[ns, SNZ], stack[ns, SF] = x, z, bx, bz, f2
+                    ns += 1
+                else:
+                    _drop(sc.dropped, f2, bx, bz)
+                nx, nz, f = ax, az, f * w1
+            else:
+                if slabs:   # this arrival stands for 1/(1 + k) of a merging defect
+                    share = 1.0 / (k + 1)
+                    sc.ms[3, js] += share
+                    sc.incoming[min(k + 1, MAX_INCOMING) - 2] += share
+                if rng.random() * (k + 1) >= 1.0:
+                    sc.exchange[0] += f * nx    # handed on to the defect's carrier
+                    sc.exchange[1] += f * nz
+                    break
+                rx, rz, tot = f * nx, f * nz, f
+                p0, npart = start[cell], start[cell + 1] - start[cell]
+                for _ in range(k):
+                    if npart > 0:
+                        j = p0 + rng.integers(0, npart)
+                        px, pz = partners[j, 0], partners[j, 1]
+                    else:   # no population measured yet: a copy of the arriving chain
+                        px, pz = f * nx, f * nz
+                    rx += px
+                    rz += pz
+                    tot += math.hypot(px, pz)
+                    sc.exchange[2] += px
+                    sc.exchange[3] += pz
+                f = math.hypot(rx, rz)
+                if slabs:   # the carrier books its defect: what arrived, what leaves
+                    sc.ms[4, js] += tot
+                    sc.ms[5, js] += f
+                if f <= 0.0:
+                    break
+                nx, nz = rx / f, rz / f
+            if f < fc:
+                _drop(sc.dropped, f, nx, nz)
+                break
+        if need:
+            stack[ns, SX], stack[ns, SZ], stack[ns, SNX], stack[ns, SNZ], stack[ns, SF] = x, z, nx, nz, f
+            ns += 1
+            status = NEED
+            break
+    st[STACK], st[POOL_AT], st[FLIGHTS], st[RECORDED], st[EVENTS], st[BOTTOM_N] = ns, pi, nf, nr, ev, nb
+    return status
+
+
+@kernel(inline="always")
+def _drop(dropped, f, nx, nz):  # pragma: no cover - compiled
+    """Book a chain dropped by the cutoff: its force vector, one chain, its |f|."""
+    dropped[0] += f * nx
+    dropped[1] += f * nz
+    dropped[2] += 1.0
+    dropped[3] += f
+
+
+@kernel
+def _crossings(sc, z0, z1, nx, nz, f, h, slabs):  # pragma: no cover - compiled
+    """Book a flight from depth z0 to z1 on the mid-planes of the depth slabs it crosses
+    (and, at the middle plane, its direction)."""
+    lo, hi = min(z0, z1), max(z0, z1)
+    j = int(math.floor(lo * slabs / h - 0.5)) + 1
+    j = max(j, 0)
+    while j < slabs:
+        plane = (j + 0.5) * h / slabs
+        if plane > hi:
+            break
+        if plane > lo:
+            sc.ms[0, j] += 1.0
+            sc.ms[1, j] += f
+            if j == slabs // 2:
+                b = min(int((math.atan2(nx, nz) + math.pi) / (2 * math.pi) * ANGLE_BINS), ANGLE_BINS - 1)
+                sc.angles[0, b] += 1.0
+                sc.angles[1, b] += f
+        j += 1

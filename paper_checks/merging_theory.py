@@ -1,0 +1,211 @@
+"""A kinetic theory with merging, held against the paper's frozen network.
+
+The mean-field theory of ``theory.merging`` (docs/physics.md §9) predicts, with nothing
+fitted, that the chain population of a deep layer settles where each defect is reached
+by mu* = 1 chain on average, so that a fraction 1/e of the defects is free, 1/e splits
+and 1 - 2/e merges, with (e - 1)/(e - 2) chains at a merge.  Two things are checked:
+
+* the mean-field medium (``numerics.mc.meanfield``, a DSMC of that kinetic equation)
+  against the derived fixed point: exact against exact, so a PASS or a FAIL (with the
+  cutoff small enough not to remove chains: 1e-8);
+* the theory (through its DSMC, at the frozen scene's own cutoff) against the frozen
+  network in the same confined layer and in Figure 4's box under a point load: measured
+  deviations, with the errors of both.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from chainsplit.numerics.mc.scene import from_dict
+from chainsplit.numerics.moments import moments
+from chainsplit.theory import merging
+
+from . import frozen_confined as fc_check
+from .common import Check, plt, save, stamp
+from .simulations import Context
+
+SEED = 4500
+LAW, THETA, H = "independent-angles", "30deg", 400.0
+SLABS = fc_check.SLABS
+DEEP = slice(2 * SLABS // 5, SLABS - 1)   # from 0.4 h to the last slab but one (the bottom lacks upward chains)
+
+
+def mean_field_scene(cutoff: float, mf_samples: int):
+    """The confined layer of ``frozen_confined`` filled with the mean-field medium."""
+    sc = fc_check.scene(LAW, THETA, H).to_dict()
+    sc["medium"].update({"kind": "mean-field", "mf_samples": mf_samples})
+    sc["effects"].update({"cutoff": cutoff})
+    for key in ("order", "start_in_disc", "retries"):
+        sc["effects"].pop(key)
+    sc["medium"].pop("discs")
+    return from_dict(sc, "confined-mean-field")
+
+
+def _per_sample(d: dict, key: str, sl=DEEP) -> np.ndarray:
+    return d[key][:, sl].mean(axis=1)
+
+
+def _mean_se(v: np.ndarray) -> tuple[float, float]:
+    return float(v.mean()), float(v.std(ddof=1) / math.sqrt(v.size))
+
+
+def _fractions(d: dict, rho: float) -> dict:
+    """Deep-layer defect fractions (free, split, merge) per sample, with errors."""
+    sp_, mg = _per_sample(d, "ms_split") / rho, _per_sample(d, "ms_merge") / rho
+    return {"free": _mean_se(1 - sp_ - mg), "split": _mean_se(sp_), "merge": _mean_se(mg)}
+
+
+def _ratio(d: dict, num: str, den: str) -> tuple[float, float]:
+    """Ratio of deep-layer sums over the samples, delta-method error."""
+    a, b = _per_sample(d, num), _per_sample(d, den)
+    r = a.mean() / b.mean()
+    cov = np.cov(a, b)
+    var = (cov[0, 0] / b.mean() ** 2 - 2 * r * cov[0, 1] / b.mean() ** 2 + r ** 2 * cov[1, 1] / b.mean() ** 2) / a.size
+    return float(r), float(math.sqrt(max(var, 0.0)))
+
+
+def _incoming(d: dict) -> float:
+    inc = d["ms_incoming"].sum(axis=0)
+    return float(np.sum((np.arange(inc.size) + 2) * inc) / inc.sum())
+
+
+def run(ctx: Context) -> list[Check]:
+    quick = ctx.quick
+    n_frozen = 24 if quick else 200          # frozen_confined's own run, shared
+    n_mf, mf_samples = (256, 128) if quick else (1024, 256)
+    frozen = ctx.runs.run(fc_check.scene(LAW, THETA, H), n_frozen, fc_check.SEED, workers=2)
+    keep = ~frozen.data["unsettled"].astype(bool)
+    fd = {k: v[keep] for k, v in frozen.data.items() if k.startswith("ms_")}
+    mf = ctx.runs.run(mean_field_scene(1e-5, mf_samples), n_mf, SEED, workers=2)
+    exact = ctx.runs.run(mean_field_scene(1e-8, mf_samples), n_mf, SEED + 1, workers=2)
+    rho = mf.scene.medium.defect_density
+    lam = mf.scene.mean_free_path
+    checks = []
+
+    # 1. the DSMC against the derived fixed point (exact against exact)
+    mu_star = float(merging.fixed_point())
+    rows = exact.data["mf_mu"].ravel()
+    deep_rows = rows[int(0.4 * rows.size):-1]
+    mu_deep, mu_se = float(deep_rows.mean()), float(deep_rows.std(ddof=1) / math.sqrt(deep_rows.size))
+    ok = abs(mu_deep - mu_star) < 3 * mu_se
+    sm = exact.summary()
+    checks.append(Check(
+        "mean-field DSMC: deep chain population against the derived fixed point mu* = 1",
+        "(this package's theory: mu* solves g(mu) = mu, whatever the law and density)", "", mu_deep, mu_se,
+        "PASS" if ok else "FAIL",
+        "|mu - mu*| < 3 standard errors (the scatter of the field's rows below 0.4 h; cutoff 1e-8 so that the "
+        "cutoff removes no chains)",
+        f"mu per field row below 0.4 h: {np.array2string(deep_rows, precision=3)}; exchange (force handed on in "
+        f"merges minus received, a zero mean means a self-consistent field) {sm['exchange_mean'][1]:+.4f} +- "
+        f"{sm['exchange_mean_error'][1]:.4f}; bottom integral {sm['bottom_integral']:.4f} +- "
+        f"{sm['bottom_integral_error']:.4f}; {n_mf} samples, field from {mf_samples} samples per row measurement",
+        derived=f"{mu_star:g} (merging.fixed_point)"))
+
+    # 2. fractions, incoming chains, chain density, stress ratio: frozen against mean field
+    derived = [float(v) for v in merging.fractions()]
+    ff, mff = _fractions(fd, rho), _fractions(mf.data, rho)
+    txt = "; ".join(f"{k}: frozen {ff[k][0]:.4f} +- {ff[k][1]:.4f}, mean field {mff[k][0]:.4f} +- {mff[k][1]:.4f}, "
+                    f"derived (f_c -> 0) {v:.4f}" for k, v in zip(("free", "split", "merge"), derived))
+    dm = ff["merge"][0] - mff["merge"][0]
+    checks.append(Check(
+        "merging theory: fraction of merging defects in the deep layer, frozen against mean field",
+        "(a theory of the frozen network has to reproduce it)", "", mff["merge"][0], mff["merge"][1], "MEASURED",
+        "measured: the mean field (this column) against the frozen network, both with errors",
+        f"{txt}; frozen minus mean field (merge) {dm:+.4f} +- {math.hypot(ff['merge'][1], mff['merge'][1]):.4f}. "
+        f"Deep layer: slabs from 0.4 h to the last but one; frozen {int(keep.sum())} settled samples, mean field "
+        f"{n_mf} samples, both at the cutoff 1e-5 (its chain losses lower the mean field's mu to "
+        f"{mf.data['mf_mu'].ravel()[int(0.4 * rows.size):-1].mean():.3f})",
+        derived=f"{derived[2]:.4f} (1 - 2/e)"))
+    m_der = float(merging.mean_incoming())
+    checks.append(Check(
+        "merging theory: chains meeting at a merging defect, frozen against mean field",
+        "(the theory: a Poisson number, E[m given m >= 2])", "", _incoming(mf.data), "", "MEASURED",
+        "measured: the mean field (this column) against the frozen network; the frozen network's defects exclude "
+        "each other and its sibling chains diverge, so its arrivals need not be Poisson",
+        f"frozen {_incoming(fd):.4f}, mean field {_incoming(mf.data):.4f}, derived at mu* {m_der:.4f}",
+        derived=f"{m_der:.4f} ((e-1)/(e-2))"))
+    cf, cm = _mean_se(_per_sample(fd, "ms_crossing")), _mean_se(_per_sample(mf.data, "ms_crossing"))
+    checks.append(Check(
+        "merging theory: chains per unit width in the deep layer, frozen against mean field",
+        "(a bounded steady chain population)", "", cm[0], cm[1], "MEASURED",
+        "measured: the mean field (this column) against the frozen network, both with errors",
+        f"frozen {cf[0]:.4f} +- {cf[1]:.4f}, mean field {cm[0]:.4f} +- {cm[1]:.4f} per a: frozen minus mean field "
+        f"{cf[0] - cm[0]:+.4f} +- {math.hypot(cf[1], cm[1]):.4f} ({(cf[0] - cm[0]) / cm[0]:+.0%}); mean field at "
+        f"f_c = 1e-8: {_mean_se(_per_sample(exact.data, 'ms_crossing'))[0]:.4f}"))
+    a0 = float(moments(LAW, THETA).a0)
+    eta_star = float(merging.bounded_efficiency().subs(merging.a0, a0))
+    ef, em = _ratio(fd, "ms_merge_out", "ms_merge_in"), _ratio(mf.data, "ms_merge_out", "ms_merge_in")
+    checks.append(Check(
+        "merging theory: merging efficiency eta (resultant over the sum of the merging forces) against eta*",
+        "(the theory: a force density that neither grows nor decays needs eta = (e - a0)/(e - 1))", "", em[0], em[1],
+        "MEASURED", "measured: the mean field (this column) and the frozen network against eta*, with errors",
+        f"mean field {em[0]:.4f} +- {em[1]:.4f}, frozen {ef[0]:.4f} +- {ef[1]:.4f}, eta* {eta_star:.4f} "
+        f"(a0 = {a0:.6f} for {LAW} at {THETA}); mean field minus eta* {em[0] - eta_star:+.4f}, frozen minus eta* "
+        f"{ef[0] - eta_star:+.4f}",
+        derived=f"{eta_star:.4f} ((e - a0)/(e - 1))"))
+    rf, rm = frozen.stress_ratio_mid(), mf.stress_ratio_mid()
+    checks.append(Check(
+        "merging theory: sigma_xx/sigma_zz in the middle of the confined layer, frozen against mean field",
+        "(the ratio the frozen network shows, from the theory of its merging)", "", rm.mean, rm.error, "MEASURED",
+        "measured: the mean field (this column) against the frozen network, both with errors",
+        f"mean field {rm.mean:.4f} +- {rm.error:.4f}, frozen {rf.mean:.4f} +- {rf.error:.4f}: mean field minus "
+        f"frozen {rm.mean - rf.mean:+.4f} +- {math.hypot(rm.error, rf.error):.4f}"))
+
+    # 3. the point load in Figure 4's box (and Figure 5's in the full run): bottom integral
+    widths = (500.0,) if quick else (500.0, 2400.0)
+    box_rows = []
+    for w in widths:
+        frozen_box = (ctx.runs.shipped("fig4", 24 if quick else 1000, ("geometry.height=400",)) if w == 500.0 else
+                      ctx.runs.shipped("fig5", 100, ("geometry.height=400",)))
+        base = "fig4" if w == 500.0 else "fig5"
+        mfb = ctx.runs.shipped(base, 256 if quick else 1024,
+                               ("geometry.height=400", "medium.kind=mean-field", f"medium.mf_samples={mf_samples}"))
+        bf, bm = frozen_box.bottom_integral(), mfb.bottom_integral()
+        ex = mfb.summary()
+        box_rows.append((w, bf, bm))
+        checks.append(Check(
+            f"merging theory: bottom integral under a point load, h = 400, 2w = {w:g}, frozen against mean field",
+            "(the frozen network's bounded response)", "", bm.mean, bm.error, "MEASURED",
+            "measured: the mean field (this column) against the frozen network, both with errors",
+            f"mean field {bm.mean:.4f} +- {bm.error:.4f} ({mfb.samples} samples), frozen {bf.mean:.4f} +- "
+            f"{bf.error:.4f} ({frozen_box.samples} samples); mean field minus frozen {bm.mean - bf.mean:+.4f} +- "
+            f"{math.hypot(bm.error, bf.error):.4f}. A point load is where a mean field is weakest: one sample's "
+            f"chains are one tree, while the field averages the trees of all samples. Exchange "
+            f"{ex['exchange_mean'][1]:+.4f} +- {ex['exchange_mean_error'][1]:.4f} (zero: self-consistent)"))
+
+    _figure(ctx, fd, mf.data, exact.data, rho, lam, derived, n_frozen, n_mf)
+    for c in checks:
+        c.figures = [ctx.out / "merging_theory.png"]
+    return checks
+
+
+def _figure(ctx, fd, md, xd, rho, lam, derived, n_frozen, n_mf) -> None:
+    p = plt()
+    fig, (a1, a2) = p.subplots(1, 2, figsize=(10, 4.2))
+    z = (np.arange(SLABS) + 0.5) * H / SLABS / lam
+    for d, lab, st in ((fd, f"frozen ({n_frozen} samples)", "o"), (md, f"mean field, f_c = 1e-5 ({n_mf})", "s"),
+                       (xd, f"mean field, f_c = 1e-8 ({n_mf})", "^")):
+        c = d["ms_crossing"]
+        a1.errorbar(z, c.mean(0), c.std(0, ddof=1) / math.sqrt(c.shape[0]), fmt=st, ms=3, label=lab)
+    a1.set_xlabel("depth z / lambda")
+    a1.set_ylabel("chains crossing per unit width (1/a)")
+    a1.set_ylim(bottom=0)
+    a1.legend(fontsize=7)
+    for d, st, lab in ((fd, "o", "frozen"), (md, "s", "mean field 1e-5")):
+        sp_, mg = d["ms_split"] / rho, d["ms_merge"] / rho
+        for v, col, name in ((1 - sp_ - mg, "C0", "free"), (sp_, "C1", "split"), (mg, "C2", "merge")):
+            a2.plot(z, v.mean(0), st, color=col, ms=3, mfc="none" if st == "s" else col,
+                    label=f"{name}, {lab}")
+    for v, col in zip(derived, ("C0", "C1", "C2")):
+        a2.axhline(v, color=col, ls="--", lw=0.8)
+    a2.set_xlabel("depth z / lambda")
+    a2.set_ylabel("fraction of the defects")
+    a2.set_ylim(0, 0.6)
+    a2.legend(fontsize=6, ncol=2)
+    a2.set_title("dashed: derived at mu* = 1 (1/e, 1/e, 1 - 2/e)", fontsize=8)
+    stamp(fig, f"confined layer: periodic 2w = 500 a, h = {H:g} a, uniform load (comb 4 a apart), {LAW} "
+          f"{THETA}, rho_d = {rho} / a^2")
+    fig.tight_layout()
+    save(fig, ctx.out / "merging_theory.png")

@@ -1,0 +1,74 @@
+"""The mean-field medium (a DSMC of the kinetic equation with merging)."""
+import math
+
+import numpy as np
+import pytest
+
+from chainsplit.numerics.mc.run import run
+from chainsplit.numerics.mc.scene import SceneError, from_dict
+from chainsplit.theory import merging
+
+
+def _layer(**over):
+    d = {"geometry": {"width": 250.0, "height": 200.0, "sides": "periodic"},
+         "source": {"kind": "uniform", "spacing": 4.0},
+         "medium": {"kind": "mean-field", "mf_samples": 96},
+         "effects": {"merging": True, "small_forces": "cutoff", "cutoff": 1e-8},
+         "tallies": {"bottom_bins": 10, "merging_stats": True, "field_cells": [1, 10]}}
+    for key, val in over.items():
+        sec, k = key.split("__")
+        d.setdefault(sec, {})[k] = val
+    return from_dict(d, "layer")
+
+
+def test_without_merging_it_is_the_annealed_process():
+    # merging off: every arrival splits, as in the annealed medium; the two engines draw
+    # differently, so they agree in distribution (4 combined standard errors)
+    base = {"geometry": {"width": 200.0, "height": 100.0}, "source": {"kind": "two-chains"},
+            "effects": {"merging": False, "small_forces": "cutoff", "cutoff": 1e-4}}
+    a = run(from_dict(base | {"medium": {"kind": "annealed"}}), 4096, seed=1)
+    m = run(from_dict(base | {"medium": {"kind": "mean-field"}}), 2048, seed=2)
+    for wall in ("bottom", "left", "top"):
+        ea, em = a.wall_force(wall), m.wall_force(wall)
+        err = np.hypot(ea.error, em.error)
+        assert np.all(np.abs(ea.mean - em.mean) < 4 * err + 1e-12), (wall, ea, em)
+    assert m.summary()["ledger_residual"] < 1e-10
+
+
+def test_same_seed_same_numbers_whatever_the_chunks():
+    sc = _layer(medium__mf_samples=16, geometry__height=100.0)
+    r1 = run(sc, 128, seed=5, chunk=64)
+    r2 = run(sc, 128, seed=5, chunk=128, workers=2)
+    assert np.array_equal(r1.data["bottom_integral"], r2.data["bottom_integral"])
+    assert np.array_equal(r1.data["mf_mu"], r2.data["mf_mu"])
+    assert np.array_equal(r1.data["mf_arrivals"], r2.data["mf_arrivals"])
+
+
+def test_ledger_closes_with_the_exchange():
+    r = run(_layer(medium__mf_samples=16, geometry__height=100.0), 64, seed=3)
+    s = r.summary()
+    assert s["ledger_residual"] < 1e-10     # applied = walls + dropped + exchange, per sample
+    assert "mean_field_iterations" in s and len(s["mean_field_iterations"]) == 3 * r.data["mf_mu"].shape[0]
+
+
+def test_deep_population_reaches_the_derived_fixed_point():
+    # 10 mean free paths, cutoff 1e-8 (it removes no chains); the tolerance is the field
+    # rows' measured scatter, 3 standard errors
+    r = run(_layer(), 64, seed=7)
+    rows = r.data["mf_mu"].ravel()[4:-1]      # below 0.4 h, the last row (no chains from below) left out
+    se = rows.std(ddof=1) / math.sqrt(rows.size)
+    assert abs(rows.mean() - float(merging.fixed_point())) < 3 * se + 1e-12, (rows, se)
+
+
+@pytest.mark.parametrize("over, key", [
+    ({"medium": {"kind": "mean-field"}, "geometry": {"dim": 3}}, "geometry.dim"),
+    ({"medium": {"kind": "mean-field"}, "effects": {"small_forces": "roulette"}}, "effects.small_forces"),
+    ({"medium": {"kind": "mean-field"}, "effects": {"branching": "sample"}}, "effects.branching"),
+    ({"medium": {"kind": "mean-field", "mf_cells": [1]}}, "medium.mf_cells"),
+    ({"medium": {"kind": "mean-field", "mf_iterations": 0}}, "medium.mf_iterations"),
+    ({"medium": {"kind": "frozen", "mf_samples": 10}}, "medium.mf_samples"),
+    ({"medium": {"kind": "mean-field"}, "tallies": {"network": True}}, "tallies.network"),
+])
+def test_bad_mean_field_scenes_are_refused_by_name(over, key):
+    with pytest.raises(SceneError, match=key.replace(".", r"\.")):
+        from_dict(over)
