@@ -80,7 +80,7 @@ class Grid(NamedTuple):
     cap: int
     slabs: int          # depth slabs of the merging statistics (0: off)
     fields_on: bool
-    record: bool        # record arrivals (Picard iterations)
+    record: bool        # record arrivals (the measurements that build the field)
 
 
 class Scores(NamedTuple):

@@ -110,7 +110,7 @@ class RunResult:
     recomputed: dict | None = None
     #: how many times a broken process pool was replaced
     pool_restarts: int = 0
-    #: the mean-field medium's Picard iterations (one dict each), else None
+    #: the mean-field medium's field measurements, row by row (one dict each), else None
     field_history: tuple | None = None
 
     def summary(self) -> dict:
