@@ -35,6 +35,7 @@ DEEP = slice(2 * SLABS // 5, SLABS - 1)   # from 0.4 h to the last slab but one 
 def mean_field_scene(cutoff: float, mf_samples: int):
     """The confined layer of ``frozen_confined`` filled with the mean-field medium."""
     sc = fc_check.scene(LAW, THETA, H).to_dict()
+    sc.pop("name")
     sc["medium"].update({"kind": "mean-field", "mf_samples": mf_samples})
     sc["effects"].update({"cutoff": cutoff})
     for key in ("order", "start_in_disc", "retries"):
