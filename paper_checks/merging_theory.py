@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from chainsplit.numerics.mc.scene import from_dict
+from chainsplit.numerics.mc.tallies import ratio_of_means
 from chainsplit.numerics.moments import moments
 from chainsplit.theory import merging
 
@@ -59,12 +60,9 @@ def _fractions(d: dict, rho: float) -> dict:
 
 
 def _ratio(d: dict, num: str, den: str) -> tuple[float, float]:
-    """Ratio of deep-layer sums over the samples, delta-method error."""
-    a, b = _per_sample(d, num), _per_sample(d, den)
-    r = a.mean() / b.mean()
-    cov = np.cov(a, b)
-    var = (cov[0, 0] / b.mean() ** 2 - 2 * r * cov[0, 1] / b.mean() ** 2 + r ** 2 * cov[1, 1] / b.mean() ** 2) / a.size
-    return float(r), float(math.sqrt(max(var, 0.0)))
+    """Ratio of the deep-layer means over the samples, with its delta-method error."""
+    est = ratio_of_means(_per_sample(d, num), _per_sample(d, den))
+    return est.mean, est.error
 
 
 def _incoming(d: dict) -> float:

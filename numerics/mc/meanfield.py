@@ -33,7 +33,7 @@ import numpy as np
 from ..jit import kernel
 from ..sampling import W1, W2, child_dirs
 from .geometry import Box, source_chains, wall_distance
-from .network_stats import FORCE_EDGES
+from .network_stats import ANGLE_BINS, FORCE_EDGES, MAX_INCOMING, bottom_force_histogram
 from .scene import Scene
 from .tallies import ChunkTally, score_exit
 
@@ -42,7 +42,6 @@ __all__ = ["FIELD_STREAM", "UNIT", "MeanField", "cells", "prepare", "simulate_ch
 UNIT = 64            # samples per random stream
 FIELD_STREAM = 2 ** 40   # spawn key of the field's random stream (far from any unit's)
 DONE, NEED = 0, 1
-ANGLE_BINS, MAX_INCOMING = 36, 7
 # the stack's columns, and the flight buffer's (fields)
 SX, SZ, SNX, SNZ, SF = range(5)
 FL_F, FL_L, FL_X, FL_Z, FL_NX, FL_NZ = range(6)
@@ -184,7 +183,7 @@ def _run(scene: Scene, rngs: list, n_samples: int, field: MeanField, record: boo
     ms = np.zeros((n_samples, 8, slabs))
     incoming = np.zeros((n_samples, MAX_INCOMING - 1))
     angles = np.zeros((n_samples, 2, ANGLE_BINS))
-    bottom_hist = np.zeros((n_samples, 40))
+    bottom_hist = np.zeros((n_samples, FORCE_EDGES.size - 1))
     stack = np.empty((1024, 5))
     flights = np.empty((1 << 14 if grid.fields_on else 1, 6))
     rec = np.empty((1 << 16 if record else 1, 3))
@@ -229,10 +228,8 @@ def _run(scene: Scene, rngs: list, n_samples: int, field: MeanField, record: boo
                     stack = np.concatenate([stack, np.empty_like(stack)])
                 if st[BOTTOM_N] >= bottom_f.shape[0]:
                     bottom_f = np.concatenate([bottom_f, np.empty_like(bottom_f)])
-            nbf = int(st[BOTTOM_N])
-            if nbf and grid.slabs:
-                fb = bottom_f[:nbf]
-                bottom_hist[k] = np.histogram(np.log10(fb / fb.mean()), FORCE_EDGES)[0]
+            if grid.slabs:
+                bottom_hist[k] = bottom_force_histogram(bottom_f[:st[BOTTOM_N]])
             tally.n_events[k] = st[EVENTS]
             tally.capped_flag[k] = st[EVENTS] > grid.cap
             tally.close(k)

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ANGLE_BINS", "FORCE_EDGES", "KEYS", "sample_stats", "summarize"]
+__all__ = ["ANGLE_BINS", "FORCE_EDGES", "KEYS", "bottom_force_histogram", "sample_stats", "summarize"]
 
 ANGLE_BINS = 36
 FORCE_EDGES = np.linspace(-6.0, 2.0, 41)
@@ -68,12 +68,15 @@ def sample_stats(chains: np.ndarray, defects: np.ndarray, n_in: np.ndarray, widt
     edges = np.linspace(-np.pi, np.pi, ANGLE_BINS + 1)
     out["ms_angle_number"] = np.histogram(ang, edges)[0].astype(float)
     out["ms_angle_force"] = np.histogram(ang, edges, weights=f[mid])[0]
-    fb = f[chains[:, 1] == bottom_wall]
-    if fb.size:
-        out["ms_bottom_f"] = np.histogram(np.log10(fb / fb.mean()), FORCE_EDGES)[0].astype(float)
-    else:
-        out["ms_bottom_f"] = np.zeros(FORCE_EDGES.size - 1)
+    out["ms_bottom_f"] = bottom_force_histogram(f[chains[:, 1] == bottom_wall])
     return out
+
+
+def bottom_force_histogram(fb: np.ndarray) -> np.ndarray:
+    """``ms_bottom_f`` of one sample from the forces of its chains reaching the bottom."""
+    if not fb.size:
+        return np.zeros(FORCE_EDGES.size - 1)
+    return np.histogram(np.log10(fb / fb.mean()), FORCE_EDGES)[0].astype(float)
 
 
 def summarize(result: dict) -> dict:

@@ -285,11 +285,14 @@ def _check_mean_field(s: Scene) -> None:
     if not isinstance(m.mf_samples, int) or not 2 <= m.mf_samples <= 100_000:
         _fail("medium.mf_samples", m.mf_samples, "an integer in [2, 100000]")
     if m.kind != "mean-field":
-        for key, value, default in (("medium.mf_cells", list(m.mf_cells), [0, 0]),
-                                    ("medium.mf_iterations", m.mf_iterations, 3),
-                                    ("medium.mf_samples", m.mf_samples, 64)):
+        defaults = Medium()
+        for name in ("mf_cells", "mf_iterations", "mf_samples"):
+            value, default = getattr(m, name), getattr(defaults, name)
+            if isinstance(value, tuple):   # a cell list may come as a tuple
+                value = list(value)
             if value != default:
-                _fail(key, value, f"only for a mean-field medium (this one is {m.kind}: leave it at {default!r})")
+                _fail(f"medium.{name}", value,
+                      f"only for a mean-field medium (this one is {m.kind}: leave it at {default!r})")
         return
     if s.geometry.dim != 2:
         _fail("geometry.dim", s.geometry.dim, "2 for a mean-field medium (its 3-D version is not implemented)")
