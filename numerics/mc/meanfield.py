@@ -87,6 +87,7 @@ class Scores(NamedTuple):
     row: np.ndarray
     dropped: np.ndarray     # (4,) of the sample: vector (x, z), chains, |f|
     exchange: np.ndarray    # (4,): given x, z; received x, z
+    capped: np.ndarray      # (2,) of the sample: force of the chains stopped by the work cap
     arrivals: np.ndarray    # (cells,) of the chunk
     ms: np.ndarray          # (8, slabs): crossing, force, split, merge, merge in, merge out, split in, -
     incoming: np.ndarray    # (MAX_INCOMING - 1,)
@@ -208,8 +209,8 @@ def _run(scene: Scene, rngs: list, n_samples: int, field: MeanField, record: boo
             st[:] = 0
             st[STACK] = src.shape[0]
             while True:
-                sc = Scores(tally.walls[k], tally.row, dropped[k], exchange[k], arrivals, ms[k], incoming[k],
-                            angles[k], bottom_f, flights, rec)
+                sc = Scores(tally.walls[k], tally.row, dropped[k], exchange[k], tally.vec["capped"][k], arrivals,
+                            ms[k], incoming[k], angles[k], bottom_f, flights, rec)
                 status = _walk(rng, st, stack, splits, field.mu, field.partners, field.start, grid, sc)
                 if grid.fields_on and st[FLIGHTS]:
                     fl = flights[:st[FLIGHTS]]
@@ -307,7 +308,9 @@ def _walk(rng, st, stack, splits, mu, partners, start, g, sc):  # pragma: no cov
                 break
             x, z = xe, ze
             ev += 1
-            if ev > g.cap:
+            if ev > g.cap:   # over the work cap: the chain stops here, its force booked as capped
+                sc.capped[0] += f * nx
+                sc.capped[1] += f * nz
                 break
             ix = min(max(int((x + w) / (2 * w) * g.nx), 0), g.nx - 1)
             iz = min(max(int(z / h * g.nz), 0), g.nz - 1)

@@ -72,3 +72,11 @@ def test_deep_population_reaches_the_derived_fixed_point():
 def test_bad_mean_field_scenes_are_refused_by_name(over, key):
     with pytest.raises(SceneError, match=key.replace(".", r"\.")):
         from_dict(over)
+
+
+def test_capped_chains_are_booked():
+    # a work cap far below what a sample needs: the chains it stops keep the ledger closed
+    r = run(_layer(medium__mf_samples=16, geometry__height=100.0, effects__max_events=100), 16, seed=4)
+    s = r.summary()
+    assert s["capped_samples"] == 16
+    assert s["ledger_residual"] < 1e-10
