@@ -301,6 +301,8 @@ def cmd_transport(args) -> int:
     from chainsplit.numerics.transport.solve import transport
 
     scene = _transport_scene(args)
+    if scene.medium.kind == "mean-field":
+        return _transport_mean_field(scene, args)
     try:
         res = transport(scene, angles=args.angles, cells=args.cells, extrapolate=args.extrapolate)
     except (SceneError, SupercriticalError) as e:
@@ -316,6 +318,24 @@ def cmd_transport(args) -> int:
     ledger = "n/a (the kernel does not balance forces)" if res.ledger_residual is None else \
         f"{res.ledger_residual:.1e}"
     print(f"  multiplication eigenvalue k = {res.k:.8g}; ledger mismatch {ledger}")
+    return 0
+
+
+def _transport_mean_field(scene, args) -> int:
+    """The nonlinear mean-field equation, solved deterministically (laterally uniform layer)."""
+    from chainsplit.numerics.transport.merging import solve_scene
+    try:
+        res = solve_scene(scene)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    rec = res.summary()
+    if args.json:
+        print(json.dumps(rec, indent=2))
+        return 0
+    print(f"scene {scene.name}: mean-field equation solved deterministically ({res.z.size} depth cells, "
+          f"{res.passes} passes) in {res.seconds:.1f} s")
+    print(f"  bottom integral = {rec['bottom_integral']:.6g}; sigma_xx/sigma_zz in the middle fifth = "
+          f"{rec['stress_ratio_mid']:.6g}; deepest mu = {res.mu[-2]:.4f}")
     return 0
 
 

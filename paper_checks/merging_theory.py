@@ -10,7 +10,9 @@ and 1 - 2/e merges, with (e - 1)/(e - 2) chains at a merge.  Two things are chec
   cutoff small enough not to remove chains: 1e-8);
 * the theory (through its DSMC, at the frozen scene's own cutoff) against the frozen
   network in the same confined layer and in Figure 4's box under a point load: measured
-  deviations, with the errors of both.
+  deviations, with the errors of both;
+* the equation's two solutions against each other in a thinner layer: the DSMC (over runs
+  on independent fields) and the deterministic solver (``numerics.transport.merging``).
 """
 from __future__ import annotations
 
@@ -174,6 +176,7 @@ def run(ctx: Context) -> list[Check]:
             f"chains are one tree, while the field averages the trees of all samples. Exchange "
             f"{ex['exchange_mean'][1]:+.4f} +- {ex['exchange_mean_error'][1]:.4f} (zero: self-consistent)"))
 
+    checks += _deterministic(ctx, quick)
     _figure(ctx, fd, mf.data, exact.data, rho, lam, derived, n_frozen, n_mf)
     for c in checks:
         c.figures = [ctx.out / "merging_theory.png"]
@@ -208,3 +211,78 @@ def _figure(ctx, fd, md, xd, rho, lam, derived, n_frozen, n_mf) -> None:
           f"{THETA}, rho_d = {rho} / a^2")
     fig.tight_layout()
     save(fig, ctx.out / "merging_theory.png")
+
+
+#: the deterministic solution against the DSMC: a layer of 5.6 lambda (the solver costs
+#: about 4 s a pass on the coarse grid there), grids (angles, bins per decade of force)
+H_DET = 100.0
+GRIDS_QUICK = ((31, 4),)
+GRIDS_FULL = ((31, 4), (61, 8))
+
+
+def _deterministic(ctx: Context, quick: bool) -> list[Check]:
+    """The mean-field equation solved twice: by its DSMC and deterministically
+    (``numerics.transport.merging``), in the same layer; deep-layer numbers compared with
+    the DSMC's error and, in the full run, the grid's (the change from the coarse grid to
+    one twice as fine)."""
+    from chainsplit.numerics.laws import get_law
+    from chainsplit.numerics.transport.merging import MergeGrid, solve_merging_slab
+    sc = mean_field_scene(1e-5, 256).to_dict()
+    sc["geometry"]["height"] = H_DET
+    sc["tallies"]["field_cells"] = [1, 10]
+    scene = from_dict(sc, "layer-mean-field")
+    # the DSMC's error must include its field's sampling error (a field is built from
+    # finite samples, and its rows' errors move the whole population): independent runs,
+    # each on its own field, and the error of their mean from their scatter
+    n, n_fields = 256, (4 if quick else 8)
+    runs = [ctx.runs.run(scene, n, SEED + 10 + i, workers=2) for i in range(n_fields)]
+    rho, lam = scene.medium.defect_density, scene.mean_free_path
+    deep = slice(5, 10)   # z > h/2
+
+    def one(r):
+        d = r.data
+        sxx, szz = r.field("sigma_xx").mean.ravel(), r.field("sigma_zz").mean.ravel()
+        merge = _per_sample(d, "ms_merge", deep).mean() / rho
+        return {"merging defects": merge,
+                "free defects": 1 - _per_sample(d, "ms_split", deep).mean() / rho - merge,
+                "chains per unit width": _per_sample(d, "ms_crossing", deep).mean(),
+                "sigma_xx/sigma_zz": sxx[deep].sum() / szz[deep].sum(),
+                "bottom integral": r.bottom_integral().mean}
+    per_field = [one(r) for r in runs]
+    mc = {k: _mean_se(np.array([p[k] for p in per_field])) for k in per_field[0]}
+    chain_force = scene.source.force * scene.source.spacing / scene.geometry.width
+    sols = []
+    for nth, pd in (GRIDS_QUICK if quick else GRIDS_FULL):
+        sols.append(solve_merging_slab(get_law(LAW), scene.theta_max, H_DET, lam, rho, scene.source.spacing,
+                                       chain_force, scene.effects.cutoff, MergeGrid(nth, pd)))
+    def det(s):
+        z = s.z > H_DET / 2
+        return {"merging defects": float(s.merge[z].mean()), "free defects": float(s.free[z].mean()),
+                "chains per unit width": float(s.crossing[z].mean()),
+                "sigma_xx/sigma_zz": float(s.sigma_xx[z].sum() / s.sigma_zz[z].sum()),
+                "bottom integral": float(s.bottom_integral)}
+    vals = [det(s) for s in sols]
+    checks = []
+    for key in ("merging defects", "free defects", "chains per unit width", "sigma_xx/sigma_zz", "bottom integral"):
+        m, se = mc[key]
+        v = vals[-1][key]
+        grid_err = abs(vals[-1][key] - vals[0][key]) if len(vals) > 1 else float("nan")
+        tot = math.sqrt(se ** 2 + (grid_err if math.isfinite(grid_err) else 0.0) ** 2)
+        if abs(v - m) < 3 * tot:
+            status = "PASS"
+        else:   # beyond the DSMC's error: a FAIL only if the grid's error is known
+            status = "FAIL" if math.isfinite(grid_err) else "UNDECIDED"
+        rule = (f"PASS if /deterministic - DSMC/ < 3 (DSMC error (+) grid error), else FAIL; the DSMC error from the "
+                f"scatter of {n_fields} runs on independent fields, the grid error the change from the coarse grid to "
+                "the fine one" + ("" if len(vals) > 1 else "; not measured in the quick run, which says UNDECIDED "
+                                  "where the DSMC error alone does not cover the difference"))
+        s = sols[-1]
+        checks.append(Check(
+            f"mean-field equation, deterministic against DSMC: {key}"
+            f"{'' if key == 'bottom integral' else ' below h/2'} (layer h = {H_DET:g})",
+            "(this package: the two solutions of the same equation agree)", "", m, se, status, rule,
+            f"DSMC {m:.4f} +- {se:.4f} ({n_fields} runs of {n} samples, each on its own field from 256 samples a row: "
+            f"{', '.join(f'{p[key]:.4f}' for p in per_field)}); deterministic {', '.join(f'{vv[key]:.4f} (grid {g[0]} x {g[1]}/decade)' for vv, g in zip(vals, GRIDS_FULL))}"
+            f"; difference {v - m:+.4f}; {s.passes} passes, last change of mu {s.change:.1e}, {s.seconds:.0f} s",
+            derived=f"{v:.4f} (deterministic solution)"))
+    return checks

@@ -80,3 +80,36 @@ def test_capped_chains_are_booked():
     s = r.summary()
     assert s["capped_samples"] == 16
     assert s["ledger_residual"] < 1e-10
+
+
+def test_deterministic_solution_agrees_with_the_dsmc():
+    # the same equation solved twice, in a layer of 2.8 lambda; the DSMC's error is the
+    # scatter of runs on independent fields (each field is built from finite samples), the
+    # grid's (31 angles, 4 bins a decade) is its measured change on a grid twice as fine at
+    # h = 100: 0.0012 in the merging fraction, 0.004 in the chains per width
+    from chainsplit.numerics.laws import get_law
+    from chainsplit.numerics.transport.merging import MergeGrid, solve_merging_slab
+    sc = _layer(geometry__height=50.0, effects__cutoff=1e-5, medium__mf_samples=64)
+    rho = sc.medium.defect_density
+    vals = []
+    for seed in range(4):
+        d = run(sc, 128, seed=20 + seed).data
+        deep = slice(5, 10)
+        vals.append([d["ms_merge"][:, deep].mean() / rho, d["ms_crossing"][:, deep].mean()])
+    vals = np.array(vals)
+    mc, se = vals.mean(axis=0), vals.std(axis=0, ddof=1) / math.sqrt(vals.shape[0])
+    s = solve_merging_slab(get_law("independent-angles"), sc.theta_max, 50.0, sc.mean_free_path, rho, 4.0,
+                           4.0 / 250.0, 1e-5, MergeGrid(31, 4))
+    z = s.z > 25.0
+    det = np.array([s.merge[z].mean(), s.crossing[z].mean()])
+    grid = np.array([0.0012, 0.004])
+    assert np.all(np.abs(det - mc) < 3 * np.hypot(se, grid)), (det, mc, se)
+
+
+def test_deterministic_solver_refuses_bad_grids():
+    from chainsplit.numerics.transport.merging import MergeGrid, solve_merging_slab
+    with pytest.raises(ValueError, match="n_theta"):
+        MergeGrid(30, 4)
+    with pytest.raises(ValueError, match="cutoff"):
+        from chainsplit.numerics.laws import get_law
+        solve_merging_slab(get_law("independent-angles"), 0.5, 50.0, 17.9, 0.028, 4.0, 0.008, 0.01)

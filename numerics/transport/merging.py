@@ -1,0 +1,357 @@
+"""The mean-field kinetic equation with merging, solved deterministically in a laterally
+uniform slab (docs/physics.md §9): the deterministic reference of ``mc.meanfield``.
+
+The unknown is the chain population by depth z, direction theta (to the vertical, down
+positive) and force f: on a log-polar grid of force vectors (``MergeGrid``; an odd number
+of angles, so that the vertical is a bin centre and the horizontal is not).  Within a
+depth cell of height dz the chains entering through a face fly on with probability
+``E = exp(-dz / (lam |cos theta|))`` and otherwise arrive at a defect in the cell; the
+arrivals A (per unit width) give ``mu = A / (rho dz)``, and produce births:
+
+* with probability exp(-mu) a split: the children's directions and force ratios from the
+  law object (``SplitLaw.children``, tabulated once from ``KERNEL_DRAWS`` draws of a fixed
+  seed: the same law the Monte Carlo draws), as integer shifts on the grid;
+* with probability P(K = k), k >= 1, a merge, of which the arrival is the carrier with
+  probability 1/(k + 1): the resultant of k + 1 arrivals of the cell, i.e. the
+  (k + 1)-fold Cartesian convolution of the cell's arrival distribution, each pair sum
+  binned on the grid (compiled).
+
+Births fly out of the cell (the fraction ``lam |cos| (1 - E) / dz`` of a uniformly born
+chain) or arrive within it; chains going up are swept from the bottom.  Depth is
+marched from the top, so the nonlinearity is met where it acts (a Picard iteration of the
+whole field diverges, as in the Monte Carlo); the two things that flow against the
+march are the arrivals of the chains born in a cell (iterated within the cell, ``INNER``
+times, from the last pass's value) and of chains going up (lagged by one pass); passes are
+repeated until mu changes by less than ``tol``.
+
+Approximations, all of them resolution: forces on the grid's bin centres (the grid's
+bins are the error; refining it is the convergence check), Poisson tail truncated where
+P(K > k) < 1e-6, partner bins holding less than 1e-10 of the arrivals left out.  Forces below the cutoff are dropped, as in the Monte Carlo.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..jit import kernel
+
+__all__ = ["KERNEL_DRAWS", "MergeGrid", "MergeSlab", "solve_merging_slab", "solve_scene"]
+
+KERNEL_DRAWS = 1 << 18
+KERNEL_SEED = 2024
+INNER = 2   # evaluations of a cell's births per pass
+
+
+@dataclass(frozen=True)
+class MergeGrid:
+    """Force vectors on a log-polar grid: ``n_theta`` angles (odd) over (-pi, pi],
+    ``per_decade`` bins of log10 f from the cutoff up to ``f_max``; depth cells ``dz``
+    in units of lambda."""
+
+    n_theta: int = 31
+    per_decade: int = 4
+    f_max: float = 1.0
+    dz_over_lambda: float = 0.25
+
+    def __post_init__(self):
+        if not isinstance(self.n_theta, int) or self.n_theta < 9 or self.n_theta % 2 == 0:
+            raise ValueError(f"n_theta = {self.n_theta!r} is not allowed: an odd integer >= 9")
+        if not isinstance(self.per_decade, int) or not 2 <= self.per_decade <= 100:
+            raise ValueError(f"per_decade = {self.per_decade!r} is not allowed: an integer in [2, 100]")
+        if not 0 < self.dz_over_lambda <= 2:
+            raise ValueError(f"dz_over_lambda = {self.dz_over_lambda!r} is not allowed: in (0, 2]")
+
+
+@dataclass
+class MergeSlab:
+    """The solution, per depth cell: ``z`` centres, ``mu``, arrivals; ``crossing`` the
+    chains crossing each cell's mid-plane per unit width (both ways); ``sigma_xx``,
+    ``sigma_zz``; ``free``, ``split``, ``merge`` fractions of the defects; the bottom
+    integral and the force leaving through the top; passes and the last change of mu."""
+
+    z: np.ndarray
+    mu: np.ndarray
+    crossing: np.ndarray
+    sigma_xx: np.ndarray
+    sigma_zz: np.ndarray
+    free: np.ndarray
+    split: np.ndarray
+    merge: np.ndarray
+    bottom_integral: float
+    top_force: float
+    dropped_force: float
+    passes: int
+    change: float
+    seconds: float
+
+    def summary(self) -> dict:
+        """The JSON record (``chainsplit transport --json`` of a mean-field scene)."""
+        mid = slice(2 * self.z.size // 5, 3 * self.z.size // 5)
+        return {"solver": "mean-field slab (numerics.transport.merging)", "bottom_integral": self.bottom_integral,
+                "top_force_z": self.top_force, "dropped_force": self.dropped_force,
+                "stress_ratio_mid": float(self.sigma_xx[mid].sum() / self.sigma_zz[mid].sum()),
+                "z": self.z.tolist(), "mu": self.mu.tolist(), "chains_per_width": self.crossing.tolist(),
+                "free": self.free.tolist(), "split": self.split.tolist(), "merge": self.merge.tolist(),
+                "passes": self.passes, "last_change_mu": self.change, "wall_seconds": round(self.seconds, 3)}
+
+
+def _split_kernel(law, theta_max: float, grid: MergeGrid, dth: float):
+    """Shifts (angle bins, log f bins) of the two children on the grid, with their
+    weights (2 in all: number-weighted), tabulated from the law's own draws.
+
+    A child between bins is shared between its two neighbours in angle (linearly) and in
+    force (so that its expected force is exact, not rounded): on a coarse grid rounding
+    to the nearest bin loses force at every split.
+    """
+    rng = np.random.Generator(np.random.SFC64(KERNEL_SEED))
+    parent = np.zeros((KERNEL_DRAWS, 2))
+    parent[:, 1] = 1.0
+    w, kids = law.children(rng, parent, theta_max, 2)
+    s_th = np.arctan2(kids[..., 0], kids[..., 1]).ravel() / dth
+    s_f = np.log10(w.ravel()) * grid.per_decade
+    keys, weights = [], []
+    for (ith, qth), (jf, pf) in _shares(s_th, s_f, grid.per_decade):
+        keys.append(np.stack([ith, jf]))
+        weights.append(qth * pf)
+    k = np.concatenate(keys, axis=1)
+    off = int(k[1].min())
+    span = int(k[1].max()) - off + 1
+    flat, inv = np.unique((k[0] * span + (k[1] - off)), return_inverse=True)   # one integer key: fast
+    wt = np.bincount(inv, weights=np.concatenate(weights)) / KERNEL_DRAWS
+    return flat // span, flat % span + off, wt
+
+
+def _shares(s_th: np.ndarray, s_f: np.ndarray, per_decade: int):
+    """The four (angle bin, share), (force bin, share) pairs of continuous bin positions:
+    angle shared linearly, force so that the expected force is exact."""
+    lo_t = np.floor(s_th)
+    qt = s_th - lo_t
+    lo_f = np.floor(s_f)
+    r = 10 ** ((s_f - lo_f) / per_decade)
+    pf = (r - 1) / (10 ** (1 / per_decade) - 1)
+    lo_t, lo_f = lo_t.astype(np.int64), lo_f.astype(np.int64)
+    for th in ((lo_t, 1 - qt), (lo_t + 1, qt)):
+        for ff in ((lo_f, 1 - pf), (lo_f + 1, pf)):
+            yield th, ff
+
+
+def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: float, spacing: float,
+                       chain_force: float, cutoff: float, grid: MergeGrid = MergeGrid(), tol: float = 2e-3,
+                       max_passes: int = 12) -> MergeSlab:
+    """The laterally uniform layer under a comb of vertical chains ``spacing`` apart, each
+    carrying ``chain_force``, absorbing top and bottom.
+
+    The equation is invariant under a common scaling of all forces except through the
+    cutoff, so only ``cutoff / chain_force`` matters (1.25e-3 in ``confined-frozen``).
+
+    Parameters
+    ----------
+    law : SplitLaw;  theta_max : radians in [0, pi/2]
+    height, lam, spacing : lengths (units of a), > 0;  rho : defects per unit area, > 0
+    chain_force : > 0;  cutoff : f_c in (0, chain_force), forces below it are dropped
+    grid : MergeGrid;  tol : change of mu that ends the passes;  max_passes : int >= 1
+    """
+    import time
+    for name, v in (("height", height), ("lam", lam), ("rho", rho), ("spacing", spacing),
+                    ("chain_force", chain_force)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise ValueError(f"{name} = {v!r} is not allowed: a finite number > 0")
+    if not 0 < cutoff < chain_force:
+        raise ValueError(f"cutoff = {cutoff!r} is not allowed: in (0, chain_force = {chain_force})")
+    if not chain_force < grid.f_max:
+        raise ValueError(f"chain_force = {chain_force!r} is not allowed: below the grid's f_max = {grid.f_max}")
+    t0 = time.perf_counter()
+    nth = grid.n_theta
+    dth = 2 * math.pi / nth
+    theta = -math.pi + (np.arange(nth) + 0.5) * dth
+    # the grid's lowest edge within half a bin of the cutoff, so that the load's chain
+    # force is a bin centre (bin j0)
+    j0 = int(round((math.log10(chain_force / cutoff)) * grid.per_decade - 0.5))
+    lf0 = math.log10(chain_force) - (j0 + 0.5) / grid.per_decade
+    nf = int(math.ceil(grid.per_decade * (math.log10(grid.f_max) - lf0)))
+    f = 10 ** (lf0 + (np.arange(nf) + 0.5) / grid.per_decade)
+    nz = max(2, int(round(height / (grid.dz_over_lambda * lam))))
+    dz = height / nz
+    c = np.cos(theta)
+    ac = np.abs(c)
+    E = np.exp(-dz / (lam * ac))[:, None]
+    esc = (lam * ac * (1 - np.exp(-dz / (lam * ac))) / dz)[:, None]
+    down = (c > 0)[:, None]
+    kth, kf, kw = _split_kernel(law, theta_max, grid, dth)
+    fx = np.sin(theta)[:, None] * f[None, :]
+    fz = np.cos(theta)[:, None] * f[None, :]
+    # the load: vertical chains (theta = 0 is the middle bin) with force spacing each
+    phi_top = np.zeros((nth, nf))
+    phi_top[nth // 2, j0] = 1.0 / spacing
+    # chains per width 1/spacing, each with force f[j0] (the bin centre): the load per width
+    load = phi_top[nth // 2, j0] * f[j0]
+    lag_within = np.zeros((nz, nth, nf))
+    lag_up = np.zeros((nz, nth, nf))
+    mu = np.zeros(nz)
+    change, passes = np.inf, 0
+    while passes < max_passes and change > tol:
+        passes += 1
+        within = np.zeros((nz, nth, nf))
+        up_birth = np.zeros((nz, nth, nf))
+        arrivals = np.zeros((nz, nth, nf))
+        births = np.zeros((nz, 4))   # split, merge (defects per width), dropped force, -
+        phi = phi_top.copy()
+        new_mu = np.empty(nz)
+        phi_faces = np.zeros((nz + 1, nth, nf))
+        phi_faces[0] = phi
+        for j in range(nz):
+            # the births' own arrivals in the cell, iterated here (INNER times) rather than
+            # lagged to the next pass: about a tenth of them arrive where they are born
+            own = lag_within[j]
+            for _ in range(INNER):
+                a = phi * (1 - E) + lag_up[j] + own
+                m = a.sum() / (rho * dz)
+                b, sp_, mg, lost = _births(a, m, kth, kf, kw, f, fx, fz, lf0, grid.per_decade)
+                own = b * (1 - esc)
+            arrivals[j] = a
+            new_mu[j] = m
+            births[j, :3] = sp_, mg, lost
+            phi = phi * E + np.where(down, b * esc, 0.0)
+            within[j] = own
+            up_birth[j] = np.where(down, 0.0, b * esc)
+            phi_faces[j + 1] = phi
+        bottom = phi
+        # chains going up, swept from the bottom
+        up = np.zeros((nth, nf))
+        up_arr = np.zeros((nz, nth, nf))
+        up_faces = np.zeros((nz + 1, nth, nf))
+        for j in range(nz - 1, -1, -1):
+            up_arr[j] = up * (1 - E)
+            up = up * E + up_birth[j]
+            up_faces[j] = up
+        lag_within, lag_up = within, up_arr
+        change = float(np.max(np.abs(new_mu - mu)))
+        mu = new_mu
+    # per cell: mean chain length density n = lam A / dz, stresses sum n f n_a n_b
+    n = lam * arrivals / dz
+    sxx = np.einsum("jtf,tf->j", n, fx * np.sin(theta)[:, None])
+    szz = np.einsum("jtf,tf->j", n, fz * c[:, None])
+    total = arrivals.sum(axis=(1, 2))
+    split = births[:, 0] / (rho * dz)
+    merge = births[:, 1] / (rho * dz)
+    mid = 0.5 * (phi_faces[:-1] + phi_faces[1:]).sum(axis=(1, 2)) + 0.5 * (up_faces[:-1] + up_faces[1:]).sum(axis=(1, 2))
+    bottom_f = float(np.sum(bottom * fz))
+    top_f = float(np.sum(up * fz))
+    return MergeSlab(z=(np.arange(nz) + 0.5) * dz, mu=total / (rho * dz), crossing=mid, sigma_xx=sxx, sigma_zz=szz,
+                     free=1 - split - merge, split=split, merge=merge, bottom_integral=bottom_f / load,
+                     top_force=top_f / load, dropped_force=float(births[:, 2].sum()) / load, passes=passes,
+                     change=change, seconds=time.perf_counter() - t0)
+
+
+def _births(a, mu, kth, kf, kw, f, fx, fz, lf0, per_decade):
+    """Births in a cell from its arrivals ``a`` (per width): splits with probability
+    exp(-mu), merges for K >= 1.  Returns (births, split defects, merge defects, force
+    dropped below the cutoff), per unit width."""
+    nth, nf = a.shape
+    tot = a.sum()
+    out = np.zeros((nth, nf))
+    if tot <= 0:
+        return out, 0.0, 0.0, 0.0
+    p0 = math.exp(-mu)
+    lost = 0.0
+    # splits: shift by the kernel's integer offsets (periodic in angle, dropped below f_c)
+    src = a * p0
+    for st, sf, w in zip(kth, kf, kw):
+        moved = np.roll(src, st, axis=0) * w
+        if sf > 0:
+            sf = min(sf, nf - 1)
+            out[:, sf:] += moved[:, :nf - sf]
+            out[:, -1] += moved[:, nf - sf:].sum(axis=1)   # above f_max: kept in the top bin
+        elif sf < 0:
+            keep = max(nf + sf, 0)   # a child with a tiny share can fall below the whole grid
+            if keep:
+                out[:, :keep] += moved[:, nf - keep:]
+            lost += float(np.sum(moved[:, :nf - keep] * f[None, :nf - keep])) * 10 ** (sf / per_decade)
+        else:
+            out += moved
+    split_defects = tot * p0
+    # merges: the carrier plus k partners, all from the cell's arrivals
+    pbar = a / tot
+    idx = np.flatnonzero(pbar.ravel() > 1e-10)   # partners below 1e-10 of the arrivals: left out
+    pw = pbar.ravel()[idx]
+    px, pz = fx.ravel()[idx], fz.ravel()[idx]
+    conv = pbar.ravel().copy()
+    merge_defects = 0.0
+    k = 0
+    pk = p0
+    tail = 1.0 - p0
+    while tail > 1e-6:
+        k += 1
+        pk *= mu / k
+        tail -= pk
+        conv, dl = _convolve(conv, px, pz, pw, fx.ravel(), fz.ravel(), lf0, per_decade, nth, nf)
+        share = tot * pk / (k + 1)
+        out += share * conv.reshape(nth, nf)
+        lost += share * dl
+        merge_defects += share
+        conv /= max(conv.sum(), 1e-300)
+    return out, split_defects, merge_defects, lost
+
+
+@kernel
+def _convolve(c, px, pz, pw, fx, fz, lf0, per_decade, nth, nf):  # pragma: no cover - compiled
+    """The distribution of the sum of a vector from ``c`` (on the grid) and one from the
+    atoms (px, pz, pw), binned on the grid; the force below the cutoff is returned apart."""
+    out = np.zeros(nth * nf)
+    lost = 0.0
+    dth = 2 * math.pi / nth
+    step = 10.0 ** (1.0 / per_decade) - 1.0
+    floor = 1e-10 * c.max()   # bins holding less than 1e-10 of the largest are left out
+    for i in range(c.shape[0]):
+        ci = c[i]
+        if ci <= floor:
+            continue
+        for j in range(pw.shape[0]):
+            rx = fx[i] + px[j]
+            rz = fz[i] + pz[j]
+            r = math.hypot(rx, rz)
+            wgt = ci * pw[j]
+            if r <= 0.0:
+                continue
+            # continuous bin positions (bin centres at integers), shared between neighbours:
+            # the angle linearly, the force so that the expected force is exact
+            u = (math.log10(r) - lf0) * per_decade - 0.5
+            if u < -0.5:
+                lost += wgt * r
+                continue
+            t = (math.atan2(rx, rz) + math.pi) / dth - 0.5
+            it = int(math.floor(t))
+            qt = t - it
+            jf = int(math.floor(u))
+            pf = (10.0 ** ((u - jf) / per_decade) - 1.0) / step
+            for a in range(2):
+                ia = (it + a) % nth
+                wa = wgt * (qt if a else 1.0 - qt)
+                for b in range(2):
+                    jb = jf + b
+                    wb = wa * (pf if b else 1.0 - pf)
+                    if jb < 0:
+                        lost += wb * r * (10.0 ** ((jb - u) / per_decade))
+                        continue
+                    if jb >= nf:
+                        jb = nf - 1
+                    out[ia * nf + jb] += wb
+    return out, lost
+
+
+def solve_scene(scene, grid: MergeGrid = MergeGrid()) -> MergeSlab:
+    """A mean-field scene's laterally uniform layer: periodic sides under a uniform load
+    (the only geometry this solver has; boxes are refused by name)."""
+    g, src = scene.geometry, scene.source
+    if scene.medium.kind != "mean-field":
+        raise ValueError(f"medium.kind = {scene.medium.kind!r}: this solver is for the mean-field medium")
+    if g.sides != "periodic" or src.kind != "uniform" or g.dim != 2:
+        raise ValueError("the mean-field solver handles the laterally uniform layer only: geometry.sides = "
+                         f"'periodic', source.kind = 'uniform', geometry.dim = 2 (got {g.sides!r}, {src.kind!r}, {g.dim})")
+    if scene.effects.small_forces != "cutoff":
+        raise ValueError(f"effects.small_forces = {scene.effects.small_forces!r}: the solver's force grid starts "
+                         "at the cutoff ('cutoff')")
+    return solve_merging_slab(scene.law, scene.theta_max, g.height, scene.mean_free_path, scene.medium.defect_density,
+                              src.spacing, src.force * src.spacing / g.width, scene.effects.cutoff, grid)
