@@ -31,6 +31,7 @@ P(K > k) < 1e-6, partner bins holding less than 1e-10 of the arrivals left out. 
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -153,7 +154,6 @@ def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: fl
     chain_force : > 0;  cutoff : f_c in (0, chain_force), forces below it are dropped
     grid : MergeGrid;  tol : change of mu that ends the passes;  max_passes : int >= 1
     """
-    import time
     for name, v in (("height", height), ("lam", lam), ("rho", rho), ("spacing", spacing),
                     ("chain_force", chain_force)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
@@ -177,15 +177,15 @@ def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: fl
     c = np.cos(theta)
     ac = np.abs(c)
     E = np.exp(-dz / (lam * ac))[:, None]
-    esc = (lam * ac * (1 - np.exp(-dz / (lam * ac))) / dz)[:, None]
+    esc = lam * ac[:, None] * (1 - E) / dz
     down = (c > 0)[:, None]
     kth, kf, kw = _split_kernel(law, theta_max, grid, dth)
     fx = np.sin(theta)[:, None] * f[None, :]
     fz = np.cos(theta)[:, None] * f[None, :]
-    # the load: vertical chains (theta = 0 is the middle bin) with force spacing each
+    # the load: 1/spacing vertical chains per width (theta = 0 is the middle bin), each
+    # with the force f[j0] = chain_force
     phi_top = np.zeros((nth, nf))
     phi_top[nth // 2, j0] = 1.0 / spacing
-    # chains per width 1/spacing, each with force f[j0] (the bin centre): the load per width
     load = phi_top[nth // 2, j0] * f[j0]
     lag_within = np.zeros((nz, nth, nf))
     lag_up = np.zeros((nz, nth, nf))
@@ -196,7 +196,7 @@ def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: fl
         within = np.zeros((nz, nth, nf))
         up_birth = np.zeros((nz, nth, nf))
         arrivals = np.zeros((nz, nth, nf))
-        births = np.zeros((nz, 4))   # split, merge (defects per width), dropped force, -
+        births = np.zeros((nz, 3))   # split and merge defects per width, dropped force
         phi = phi_top.copy()
         new_mu = np.empty(nz)
         phi_faces = np.zeros((nz + 1, nth, nf))
