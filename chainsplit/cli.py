@@ -323,9 +323,12 @@ def cmd_transport(args) -> int:
 
 def _transport_mean_field(scene, args) -> int:
     """The nonlinear mean-field equation, solved deterministically (laterally uniform layer)."""
-    from chainsplit.numerics.transport.merging import solve_scene
+    from chainsplit.numerics.transport.merging import MergeGrid, solve_scene
+    if args.cells is not None or getattr(args, "extrapolate", False):
+        raise UsageError("--cells and --extrapolate are for the linear solver; the mean-field solver's depth cells "
+                         "are lambda/4 (--angles sets its number of angles, an odd integer >= 9)")
     try:
-        res = solve_scene(scene)
+        res = solve_scene(scene, MergeGrid(n_theta=args.angles) if args.angles is not None else MergeGrid())
     except ValueError as e:
         raise UsageError(str(e)) from None
     rec = res.summary()

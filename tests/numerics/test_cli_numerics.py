@@ -37,3 +37,18 @@ def test_plot_nu(tmp_path, capsys):
     assert main(["plot-nu", "--dims", "2,3", "--out", str(tmp_path / "f.png")]) == 0
     assert (tmp_path / "f.png").stat().st_size > 10_000 and (tmp_path / "f.pdf").exists()
     assert main(["plot-nu", "--dims", "2,x"]) == 2
+
+
+def test_transport_of_a_mean_field_layer(capsys):
+    # the nonlinear solver behind `chainsplit transport` for a mean-field scene: a thin
+    # layer (1.7 lambda) on a coarse grid; its record and its refusals by name
+    assert main(["transport", "confined-mean-field", "--set", "geometry.height=30", "--angles", "21", "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["solver"].startswith("mean-field")
+    # force: what the bottom and the top take, plus the cutoff's share, is the load (to the grid's loss)
+    assert rec["bottom_integral"] - rec["top_force_z"] + rec["dropped_force"] == pytest.approx(1.0, abs=0.02)
+    assert main(["transport", "confined-mean-field", "--angles", "20"]) == 2
+    assert "n_theta = 20" in capsys.readouterr().err
+    assert main(["transport", "confined-mean-field", "--cells", "10"]) == 2
+    assert main(["transport", "fig4", "--set", "medium.kind=mean-field"]) == 2
+    assert "laterally uniform layer only" in capsys.readouterr().err
