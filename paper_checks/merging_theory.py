@@ -152,7 +152,9 @@ def run(ctx: Context) -> list[Check]:
         "(the ratio the frozen network shows, from the theory of its merging)", "", rm.mean, rm.error, "MEASURED",
         "measured: the mean field (this column) against the frozen network, both with errors",
         f"mean field {rm.mean:.4f} +- {rm.error:.4f}, frozen {rf.mean:.4f} +- {rf.error:.4f}: mean field minus "
-        f"frozen {rm.mean - rf.mean:+.4f} +- {math.hypot(rm.error, rf.error):.4f}"))
+        f"frozen {rm.mean - rf.mean:+.4f} +- {math.hypot(rm.error, rf.error):.4f}. The mean field's error is its "
+        f"field's samples' only: runs on independent fields scatter several times more in this ratio "
+        f"(docs/physics.md section 9), so the deviation's size is uncertain beyond the error shown"))
 
     # 3. the point load in Figure 4's box (and Figure 5's in the full run): bottom integral
     widths = (500.0,) if quick else (500.0, 2400.0)
