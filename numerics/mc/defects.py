@@ -157,7 +157,7 @@ MAX_WRAPS = 8
 GIVEN_UP = -2
 
 
-@kernel
+@kernel(inline="always")
 def ray_cast(med, ox, oz, nx_, nz_, tmin, exclude):  # pragma: no cover - compiled
     """First disc of ``med`` (other than ``exclude``) whose entry point lies beyond
     ``tmin`` along the ray from (ox, oz) along ``(nx_, nz_)``, and the distance to the walls.
@@ -182,7 +182,7 @@ def ray_cast(med, ox, oz, nx_, nz_, tmin, exclude):  # pragma: no cover - compil
     return -1, 1e300, done, GIVEN_UP
 
 
-@kernel
+@kernel(inline="always")
 def _cast_in_box(med, ox, oz, nx_, nz_, tmin, exclude, done):  # pragma: no cover - compiled
     """ray_cast inside the box, the sides taken as walls (ghost discs included), for a ray
     that has already travelled ``done``: an entry point counts if ``done + t > tmin``, in

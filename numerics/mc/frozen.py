@@ -250,7 +250,10 @@ def _settle(med, net, source, fc, merging, cap, seed):  # pragma: no cover - com
     return SETTLED, events
 
 
-@kernel
+# The per-chain helpers (_emit, _delete, _is_ancestor, and the ray cast) are inlined: a call
+# passes the Net and Medium tuples as some 250 scalars, and inlining them took a settled
+# Figure 4 sample (h = 400) from 45 ms to 34 ms with identical networks.
+@kernel(inline="always")
 def _emit(med, net, origin, ox, oz, f, nx_, nz_, parent, fc, merging):  # pragma: no cover - compiled
     """Cast a chain from ``origin``; it stops at the first defect that is not one of its
     ancestors (no cycles), at a wall, or at once if below the cutoff."""
@@ -369,7 +372,7 @@ def _pop_shallowest(net):  # pragma: no cover - compiled
     return top
 
 
-@kernel
+@kernel(inline="always")
 def _delete(net, c):  # pragma: no cover - compiled
     """Delete chain c: its target loses an incoming chain and is queued for an update."""
     net.alive[c] = False
@@ -400,7 +403,7 @@ def _in_lineage(j, parent, ci):  # pragma: no cover - compiled
     return False
 
 
-@kernel
+@kernel(inline="always")
 def _is_ancestor(net, j, node, m):  # pragma: no cover - compiled
     """Is defect j upstream of ``node`` (through alive incoming chains)?
 
