@@ -27,6 +27,14 @@ the defects of its lineage.  A sample whose processing has not settled after
 ``effects.max_events`` node updates is retried in a shuffled order up to
 ``effects.retries`` times; if it still does not settle it is scored as it stands and
 flagged ``unsettled`` (reported with every run, never dropped).
+
+First in, first out and shallowest first are deterministic maps of the network's state, so
+a sample that does not settle is either in an exact cycle of states or wandering.  The
+settle watches a fingerprint of the state (Brent's cycle search) and, once a period is
+confirmed, stops early in the very state the work cap would have reached (the same
+network, bit for bit; ``cycle_period`` records the period), or, with ``effects.cycles =
+"resolve"``, in the cycle's state with the fewest queued defects, without retries
+(``resolved``; still ``unsettled``: that state is not a consistent network).
 """
 from __future__ import annotations
 
@@ -48,14 +56,14 @@ __all__ = ["CHAIN_COLUMNS", "DROPPED", "Network", "UNIT", "simulate_chunk"]
 UNIT = 1  # samples per random stream: each sample has its own (see run.py)
 
 # outcome of a settle
-SETTLED, UNSETTLED, FULL = 0, 1, 2
+SETTLED, UNSETTLED, FULL, CYCLE = 0, 1, 2, 3
 # a chain's target: a defect index >= 0, a wall (-1 - wall index), or dropped by the cutoff
 DROPPED = -10
 # columns of the chain arrays: integer ``ci`` and float ``cf``
 ORIGIN, TARGET, PARENT = range(3)
 F, NX, NZ, X0, Z0, X1, Z1 = range(7)
 # the scalar state of a settle (an int64 array, so that the helpers can update it)
-N_CHAINS, Q_HEAD, Q_LEN, STAMP, OVERFLOW, BY_DEPTH, START_IGNORE = range(7)
+N_CHAINS, Q_HEAD, Q_LEN, STAMP, OVERFLOW, BY_DEPTH, START_IGNORE, H_CHAINS, H_RANK, TRACK = range(10)
 
 #: columns of :meth:`Network.chains` (and of the ``network_chains`` tally)
 CHAIN_COLUMNS = ("origin", "target", "force", "nx", "nz", "x0", "z0", "x1", "z1")
@@ -136,12 +144,17 @@ class Network:
             by_depth = self.scene.effects.order == "depth" and order_rng is None
             net = _new_net(self.m, self._capacity, self.medium.pz, by_depth,
                            self.scene.effects.start_in_disc == "ignore")
-            status, events = _settle(self.medium, net, self.source, self.fc, self.merging,
-                                     self.scene.effects.max_events, seed)
+            # the cycle search starts at a quarter of the cap, so that samples that settle
+            # (Figure 4: 99 % within 100 000 updates of a 500 000 cap) do not pay for it
+            cap = self.scene.effects.max_events
+            status, events, period = _settle(self.medium, net, self.source, self.fc, self.merging, cap, seed,
+                                             self.scene.effects.cycles == "resolve", cap // 4)
             if status != FULL:
                 break
             self._capacity *= 2  # the run is deterministic, so a rerun with room is the same run
         self._state = net
+        # how it ended (SETTLED, UNSETTLED or CYCLE) and the exact cycle's period (0: none found)
+        self.status, self.period = int(status), int(period)
         return status == SETTLED, int(events)
 
     def chains(self) -> np.ndarray:
@@ -156,7 +169,7 @@ class Network:
 
 
 def _new_net(m: int, capacity: int, depth: np.ndarray, by_depth: bool, start_ignore: bool) -> Net:
-    st = np.zeros(7, np.int64)
+    st = np.zeros(10, np.int64)
     st[BY_DEPTH], st[START_IGNORE] = by_depth, start_ignore
     return Net(ci=np.empty((capacity, 3), np.int64), cf=np.empty((capacity, 7)),
                alive=np.zeros(capacity, np.bool_), in_next=np.empty(capacity, np.int64),
@@ -168,9 +181,15 @@ def _new_net(m: int, capacity: int, depth: np.ndarray, by_depth: bool, start_ign
 
 
 @kernel
-def _settle(med, net, source, fc, merging, cap, seed):  # pragma: no cover - compiled
+def _settle(med, net, source, fc, merging, cap, seed, resolve, search_from):  # pragma: no cover - compiled
     """The update procedure of the module docstring, from an empty network ``net``.
-    Returns (status, node updates); status FULL means the chain arrays were too small."""
+    Returns (status, node updates, cycle period); status FULL means the chain arrays were
+    too small.  In a deterministic order (``seed < 0``) the procedure is a map of the
+    network's state, so a state that recurs recurs forever.  From update ``search_from`` on
+    the state's fingerprint is watched (Brent's cycle search); once a period is confirmed
+    (the state recurs twice more) the run stops in the state the work cap would have
+    reached (UNSETTLED: the same network, fewer updates), or with ``resolve`` in the
+    state of the cycle with the fewest queued nodes (CYCLE)."""
     m = med.px.shape[0]
     src = m
     st = net.st
@@ -179,9 +198,46 @@ def _settle(med, net, source, fc, merging, cap, seed):  # pragma: no cover - com
     for s in range(source.shape[0]):
         _emit(med, net, src, source[s, 3], source[s, 4], source[s, 0], source[s, 1], source[s, 2], -1, fc, merging)
     events = 0
+    # Brent's search for an exact cycle of the state (deterministic orders only): the
+    # fingerprint at ``saved`` (``lam`` updates ago) against the present one; a candidate
+    # period is accepted when the state recurs twice more after it
+    stop, halt, period = cap, -1, 0
+    saved, lam, power = np.int64(0), 0, 1
+    cand, c_start, c_fp, best_len, best_at = 0, 0, np.int64(0), np.int64(1 << 62), 0
     while st[Q_LEN] > 0:
         if st[OVERFLOW]:
-            return FULL, events
+            return FULL, events, period
+        if events == halt:
+            return CYCLE, events, period
+        if seed < 0 and period == 0 and events >= search_from:
+            if not st[TRACK]:
+                _start_tracking(net, m)
+            fp = _fingerprint(net)
+            if cand == 0:
+                if lam > 0 and fp == saved:
+                    cand, c_start, c_fp, best_len, best_at = lam, events, fp, st[Q_LEN], events
+                else:
+                    if lam == 0 or lam == power:
+                        saved, lam, power = fp, 0, 2 * power
+                    lam += 1
+            else:
+                k = events - c_start
+                if k < cand and st[Q_LEN] < best_len:
+                    best_len, best_at = st[Q_LEN], events
+                if k % cand == 0:
+                    if fp != c_fp:
+                        cand, saved, lam, power = 0, fp, 1, 1   # not a cycle: search on
+                    elif k == 2 * cand:
+                        period = cand
+                        if resolve:
+                            # the cycle's state with the fewest queued (not yet consistent)
+                            # nodes, at its next recurrence
+                            halt = best_at + period * ((events - best_at + period - 1) // period)
+                            if halt == events:
+                                return CYCLE, events, period
+                        else:
+                            # the state the work cap would end in recurs within one period
+                            stop = events + (cap - events) % period
         if st[BY_DEPTH]:
             d = _pop_shallowest(net)
         else:
@@ -193,8 +249,8 @@ def _settle(med, net, source, fc, merging, cap, seed):  # pragma: no cover - com
             st[Q_HEAD], st[Q_LEN] = (qh + 1) % (m + 1), ql - 1
         net.dirty[d] = False
         events += 1
-        if events > cap:
-            return UNSETTLED, events
+        if events > stop:
+            return UNSETTLED, cap + 1, period
         # the outputs to delete: all of them when merging (the output depends on every
         # input); without merging only the children of chains that have left
         st[STAMP] += 1
@@ -225,6 +281,8 @@ def _settle(med, net, source, fc, merging, cap, seed):  # pragma: no cover - com
         while c >= 0:
             r = max(r, net.rank[net.ci[c, ORIGIN]])
             c = net.in_next[c]
+        if st[TRACK]:
+            st[H_RANK] += _mix((m + 1) * (r + 1) + d) - _mix((m + 1) * net.rank[d] + d)
         net.rank[d] = r + 1
         if not merging or net.n_in[d] == 1:
             c = net.in_head[d]
@@ -246,8 +304,8 @@ def _settle(med, net, source, fc, merging, cap, seed):  # pragma: no cover - com
             if f > 0:
                 _emit(med, net, d, med.px[d], med.pz[d], f, rx / f, rz / f, -1, fc, merging)
     if st[OVERFLOW]:
-        return FULL, events
-    return SETTLED, events
+        return FULL, events, period
+    return SETTLED, events, period
 
 
 # The per-chain helpers (_emit, _delete, _is_ancestor, and the ray cast) are inlined: a call
@@ -273,6 +331,8 @@ def _emit(med, net, origin, ox, oz, f, nx_, nz_, parent, fc, merging):  # pragma
     if f < fc:
         ci[cid, TARGET] = DROPPED
         cf[cid, X1], cf[cid, Z1] = ox, oz
+        if st[TRACK]:
+            st[H_CHAINS] += _chain_hash(net, cid)
         return
     # entry points count from -1 (a chain starting inside a disc ahead of it hits it) or,
     # with start_in_disc = 'ignore', from 0 (only discs entered after the start)
@@ -312,6 +372,51 @@ def _emit(med, net, origin, ox, oz, f, nx_, nz_, parent, fc, merging):  # pragma
     else:
         ci[cid, TARGET] = -1 - wall
         cf[cid, X1], cf[cid, Z1] = ox + tw * nx_, oz + tw * nz_
+    if st[TRACK]:
+        st[H_CHAINS] += _chain_hash(net, cid)
+
+
+@kernel
+def _mix(x):  # pragma: no cover - compiled
+    """A 64-bit mixer (splitmix64's finalizer, in wrapping int64 arithmetic)."""
+    x = (x ^ (x >> 31)) * 0x3C79AC492BA7B653
+    x = (x ^ (x >> 29)) * 0x1C69B3F74AC4AE35
+    return x ^ (x >> 32)
+
+
+@kernel(inline="always")
+def _chain_hash(net, c):  # pragma: no cover - compiled
+    """Hash of chain c's origin, target, force and direction (their bits to 2^-52)."""
+    ci, cf, s = net.ci, net.cf, 4503599627370496.0   # 2^52
+    return _mix(ci[c, ORIGIN] * 0x100000001 + ci[c, TARGET] + np.int64(cf[c, F] * s) * 0x2545F4914F6CDD1D
+                + np.int64(cf[c, NX] * s) * 0x5851F42D4C957F2D + np.int64(cf[c, NZ] * s) * 0x14057B7EF767814F)
+
+
+@kernel
+def _start_tracking(net, m):  # pragma: no cover - compiled
+    """The fingerprint's sums from scratch; _emit, _delete and the updates keep them on."""
+    st = net.st
+    st[TRACK] = 1
+    h = np.int64(0)
+    for c in range(st[N_CHAINS]):
+        if net.alive[c]:
+            h += _chain_hash(net, c)
+    st[H_CHAINS] = h
+    h = np.int64(0)
+    for d in range(m):
+        h += _mix((m + 1) * net.rank[d] + d)
+    st[H_RANK] = h
+
+
+@kernel(inline="always")
+def _fingerprint(net):  # pragma: no cover - compiled
+    """Hash of the settle's state: the alive chains (a sum over them, kept up to date by
+    _emit and _delete), the ranks (likewise), the number of queued nodes and the next one.
+    (The queued set is left out: kept up to date inside the inlined _enqueue it came out
+    wrong, a miscompilation; the chains and ranks that follow from it are in.)"""
+    st = net.st
+    nxt = net.queue[0] if st[BY_DEPTH] else net.queue[st[Q_HEAD]]
+    return st[H_CHAINS] + st[H_RANK] * 0x5851F42D4C957F2D + _mix(nxt * 0x9E3779B1 + st[Q_LEN])
 
 
 @kernel(inline="always")
@@ -376,6 +481,8 @@ def _pop_shallowest(net):  # pragma: no cover - compiled
 def _delete(net, c):  # pragma: no cover - compiled
     """Delete chain c: its target loses an incoming chain and is queued for an update."""
     net.alive[c] = False
+    if net.st[TRACK]:
+        net.st[H_CHAINS] -= _chain_hash(net, c)
     t = net.ci[c, TARGET]
     if t < 0:
         return
@@ -444,6 +551,8 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
     box = Box.from_scene(scene)
     unsettled = np.zeros(n_samples, bool)
     retried = np.zeros(n_samples, np.int64)
+    period = np.zeros(n_samples, np.int64)
+    resolved = np.zeros(n_samples, bool)
     differs = np.zeros(n_samples, bool)
     delta_bottom = np.zeros(n_samples)
     delta_integral = np.zeros(n_samples)
@@ -455,8 +564,10 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
                                 scene.medium.defect_radius, box.periodic, scene.medium.discs == "inside")
         net = Network(scene, rng, defects)
         ok, events = net.settle()
+        period[k] = net.period
+        resolved[k] = net.status == CYCLE
         tries = 0
-        while not ok and tries < scene.effects.retries:
+        while not ok and not resolved[k] and tries < scene.effects.retries:
             tries += 1
             ok, events = net.settle(np.random.default_rng(rng.integers(2 ** 63)))
         unsettled[k], retried[k] = not ok, tries
@@ -486,6 +597,7 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
             differs[k] = ok2 and (ch.shape != ch2.shape or delta_bottom[k] > 1e-12)
     out = tally.result()
     out["unsettled"], out["retried"] = unsettled, retried
+    out["cycle_period"], out["resolved"] = period, resolved
     if tally.fields_on:
         # every sample's sigma_xx and sigma_zz per depth row (summed across), so that
         # ratios can be formed from the settled samples alone: (n, 2, nz)

@@ -75,6 +75,7 @@ class Effects:
     max_events: int = 2_000_000   # work cap per sample (collisions or defect updates)
     retries: int = 2              # frozen: reorders tried when a sample does not settle
     order: str = "fifo"           # frozen: processing order of the settle, 'fifo' or 'depth'
+    cycles: str = "retry"         # frozen: a settle found in an exact cycle is 'retry'd or 'resolve'd
     start_in_disc: str = "hit"    # frozen: a source chain starting inside a disc 'hit's it or 'ignore's it
 
 
@@ -253,6 +254,9 @@ def validate(s: Scene) -> None:
         _fail("effects.start_in_disc", e.start_in_disc, "'hit' or 'ignore'")
     if e.order not in ("fifo", "depth"):
         _fail("effects.order", e.order, "'fifo' (first in, first out) or 'depth' (shallowest defect first)")
+    if e.cycles not in ("retry", "resolve"):
+        _fail("effects.cycles", e.cycles, "'retry' (reorder it as a sample that does not settle) or 'resolve' "
+              "(end in the cycle's state with the fewest queued defects)")
     if not isinstance(e.retries, int) or e.retries < 0:
         _fail("effects.retries", e.retries, "an integer >= 0")
     if not isinstance(t.bottom_bins, int) or not 1 <= t.bottom_bins <= 100_000:
@@ -262,6 +266,7 @@ def validate(s: Scene) -> None:
         _fail("tallies.field_cells", t.field_cells, "[nx, nz], integers in [1, 2000]")
     if m.kind != "frozen":   # keys that only a frozen network reads: refused, not ignored
         for key, value, default in (("effects.order", e.order, "fifo"), ("effects.start_in_disc", e.start_in_disc, "hit"),
+                                    ("effects.cycles", e.cycles, "retry"),
                                     ("medium.discs", m.discs, "straddle")):
             if value != default:
                 _fail(key, value, f"only for a frozen medium (this one is {m.kind}: leave it at {default!r})")

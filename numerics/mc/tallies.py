@@ -441,9 +441,11 @@ def summarize(result: dict, samples: int, seconds: float, uniform_load: bool = F
         out["bottom_integral"] = st["mean"]
         out["bottom_integral_error"] = st["se"]
         out["bottom_integral_stats"] = st
-    for key in ("unsettled", "order_differs", "retried"):
+    for key in ("unsettled", "order_differs", "retried", "resolved"):
         if key in d:
             out[key] = int(np.sum(d[key]))
+    if "cycle_period" in d:   # frozen samples whose first settle was found in an exact cycle
+        out["cycled"] = int(np.sum(d["cycle_period"] > 0))
     if "mid_sigma" in d and uniform_load:
         est = stress_ratio_mid(d)
         if math.isfinite(est.mean):

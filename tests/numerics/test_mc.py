@@ -374,3 +374,74 @@ def test_frozen_only_keys_are_refused_for_an_annealed_medium():
         with pytest.raises(SceneError, match=f"{key} = '{value}' is not allowed: only for a frozen medium"):
             load_scene("annealed", [f"{key}={value}"])
         load_scene("fig4", [f"{key}={value}"])   # a frozen medium takes it
+
+
+def _cycling_fig4_sample():
+    """A Figure 4 sample (h = 400) whose first-in-first-out settle never ends: it enters an
+    exact cycle of states after about 62 000 updates (period 93, measured)."""
+    from chainsplit.numerics.mc import frozen
+    from chainsplit.numerics.mc.defects import place_defects
+    from chainsplit.numerics.mc.frozen import Network
+    from chainsplit.numerics.mc.geometry import Box
+    s = load("fig4")
+    box = Box.from_scene(s)
+    rng = np.random.default_rng(1133)
+    d = place_defects(rng, box.half_width, box.height, s.medium.defect_density, s.medium.defect_radius)
+    return frozen, s, Network(s, rng, d)
+
+
+def _raw_settle(frozen, net, cap, resolve=False, search_from=None):
+    nt = frozen._new_net(net.m, 2 * cap + net.source.shape[0] + 1, net.medium.pz, False, False)
+    status, events, period = frozen._settle(net.medium, nt, net.source, net.fc, True, cap, -1, resolve,
+                                            cap + 1 if search_from is None else search_from)
+    return status, events, period, nt
+
+
+def test_cycle_search_ends_in_the_state_of_the_work_cap():
+    # the reference runs all the way to the cap with no search; the search must stop early
+    # in the same state, chain for chain, bit for bit
+    frozen, s, net = _cycling_fig4_sample()
+    cap = 150_000
+    ref = _raw_settle(frozen, net, cap)
+    got = _raw_settle(frozen, net, cap, search_from=cap // 4)
+    assert ref[0] == got[0] == frozen.UNSETTLED and ref[1] == got[1] == cap + 1
+    assert ref[2] == 0 and got[2] > 0
+    n_ref, n_got = ref[3].st[frozen.N_CHAINS], got[3].st[frozen.N_CHAINS]
+    assert n_got < n_ref   # fewer updates were made
+    a_ref, a_got = np.flatnonzero(ref[3].alive[:n_ref]), np.flatnonzero(got[3].alive[:n_got])
+    assert a_ref.size == a_got.size
+    # chain ids differ (fewer were ever made): compare the alive chains' contents, sorted
+    key = lambda nt, a: np.lexsort(np.column_stack([nt.ci[a, :2], nt.cf[a]]).T)   # noqa: E731
+    cr = np.column_stack([ref[3].ci[a_ref, :2], ref[3].cf[a_ref]])[key(ref[3], a_ref)]
+    cg = np.column_stack([got[3].ci[a_got, :2], got[3].cf[a_got]])[key(got[3], a_got)]
+    assert np.array_equal(cr, cg)
+    assert np.array_equal(ref[3].n_in, got[3].n_in) and np.array_equal(ref[3].rank, got[3].rank)
+
+
+def test_resolved_cycle_state_has_the_fewest_queued_defects_of_its_period():
+    # independent check: plain runs (no search) to every update count of one period after
+    # the resolved one; none has a shorter queue, and the one at the same count is the same
+    frozen, s, net = _cycling_fig4_sample()
+    cap = 150_000
+    status, events, period, nt = _raw_settle(frozen, net, cap, resolve=True, search_from=cap // 4)
+    assert status == frozen.CYCLE and period > 0 and events < cap
+    q = nt.st[frozen.Q_LEN]
+    lengths = []
+    for e in range(events, events + period):
+        # a plain run capped at e returns after popping update e + 1: its queue lacks that node
+        _, _, _, ref = _raw_settle(frozen, net, e)
+        lengths.append(ref.st[frozen.Q_LEN] + 1)
+        if e == events:
+            assert np.array_equal(ref.n_in, nt.n_in)
+    assert q == min(lengths) == lengths[0]
+
+
+def test_cycles_key_in_a_run():
+    s = load("fig4", ["geometry.height=200", "effects.cycles=resolve"])
+    r = run(s, 2, seed=3)
+    assert set(r.data) >= {"cycle_period", "resolved"}
+    assert not np.any(r.data["resolved"] & ~r.data["unsettled"])   # a resolved state is not settled
+    with pytest.raises(SceneError, match="effects.cycles"):
+        load("fig4", ["effects.cycles=maybe"])
+    with pytest.raises(SceneError, match="effects.cycles"):
+        load("annealed", ["effects.cycles=resolve"])
