@@ -412,8 +412,8 @@ def _start_tracking(net, m):  # pragma: no cover - compiled
 def _fingerprint(net):  # pragma: no cover - compiled
     """Hash of the settle's state: the alive chains (a sum over them, kept up to date by
     _emit and _delete), the ranks (likewise), the number of queued nodes and the next one.
-    (The queued set is left out: kept up to date inside the inlined _enqueue it came out
-    wrong, a miscompilation; the chains and ranks that follow from it are in.)"""
+    (The queued set is left out: kept up to date inside the inlined _enqueue, its sum came
+    out wrong, apparently numba's inlining; the chains and ranks that follow from it are in.)"""
     st = net.st
     nxt = net.queue[0] if st[BY_DEPTH] else net.queue[st[Q_HEAD]]
     return st[H_CHAINS] + st[H_RANK] * 0x5851F42D4C957F2D + _mix(nxt * 0x9E3779B1 + st[Q_LEN])
