@@ -157,6 +157,8 @@ MAX_WRAPS = 8
 GIVEN_UP = -2
 
 
+# inlined into the settle's chain emission (see frozen._emit): a call would pass the Medium
+# tuple's arrays as scalars once per chain
 @kernel(inline="always")
 def ray_cast(med, ox, oz, nx_, nz_, tmin, exclude):  # pragma: no cover - compiled
     """First disc of ``med`` (other than ``exclude``) whose entry point lies beyond
