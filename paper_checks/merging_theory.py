@@ -215,20 +215,26 @@ def _figure(ctx, fd, md, xd, rho, lam, derived, n_frozen, n_mf) -> None:
     save(fig, ctx.out / "merging_theory.png")
 
 
-#: the deterministic solution against the DSMC: a layer of 5.6 lambda (the solver costs
-#: about 4 s a pass on the coarse grid there), grids (angles, bins per decade of force)
+#: the deterministic solution against the DSMC: a layer of 5.6 lambda, grids (angles, bins
+#: per decade of force).  The full run doubles the angles twice at 8 bins a decade (the
+#: angles are the grid's main error: extrapolated, with the order measured) and adds 61
+#: angles at 4 bins a decade (the change measures the force bins' error); about 4 s, then
+#: 7, 18, 40 and 9 s on this machine's 2 cores
 H_DET = 100.0
 GRIDS_QUICK = ((31, 4),)
-GRIDS_FULL = ((31, 4), (61, 8))
+GRIDS_FULL = ((31, 8), (61, 8), (121, 8), (61, 4))
 
 
 def _deterministic(ctx: Context, quick: bool) -> list[Check]:
     """The mean-field equation solved twice: by its DSMC and deterministically
     (``numerics.transport.merging``), in the same layer; deep-layer numbers compared with
-    the DSMC's error and, in the full run, the grid's (the change from the coarse grid to
-    one twice as fine)."""
+    the DSMC's error and, in the full run, the grid's: the deterministic values extrapolated
+    to infinitely many angles (``numerics.richardson``, order measured on three grids),
+    with the correction's size and the force bins' change as its error."""
     from chainsplit.numerics.laws import get_law
+    from chainsplit.numerics.richardson import extrapolate
     from chainsplit.numerics.transport.merging import MergeGrid, solve_merging_slab
+    grids = GRIDS_QUICK if quick else GRIDS_FULL
     sc = mean_field_scene(1e-5, 256).to_dict()
     sc["geometry"]["height"] = H_DET
     sc["tallies"]["field_cells"] = [1, 10]
@@ -254,7 +260,7 @@ def _deterministic(ctx: Context, quick: bool) -> list[Check]:
     mc = {k: _mean_se(np.array([p[k] for p in per_field])) for k in per_field[0]}
     chain_force = scene.source.force * scene.source.spacing / scene.geometry.width
     sols = []
-    for nth, pd in (GRIDS_QUICK if quick else GRIDS_FULL):
+    for nth, pd in grids:
         sols.append(solve_merging_slab(get_law(LAW), scene.theta_max, H_DET, lam, rho, scene.source.spacing,
                                        chain_force, scene.effects.cutoff, MergeGrid(nth, pd)))
     def det(s):
@@ -267,24 +273,33 @@ def _deterministic(ctx: Context, quick: bool) -> list[Check]:
     checks = []
     for key in ("merging defects", "free defects", "chains per unit width", "sigma_xx/sigma_zz", "bottom integral"):
         m, se = mc[key]
-        v = vals[-1][key]
-        grid_err = abs(vals[-1][key] - vals[0][key]) if len(vals) > 1 else float("nan")
+        if quick:
+            v, grid_err, how = vals[0][key], float("nan"), "coarse grid"
+        else:
+            ext = extrapolate([vals[i][key] for i in range(3)], [grids[i][0] for i in range(3)])
+            force_err = abs(vals[1][key] - vals[3][key])
+            v, grid_err = ext.value, math.hypot(ext.error, force_err)
+            how = (f"extrapolated in the angles {v:.4f} (order {ext.order:.2f}, correction {ext.error:.4f}; "
+                   f"force bins' change {force_err:.4f})")
         tot = math.sqrt(se ** 2 + (grid_err if math.isfinite(grid_err) else 0.0) ** 2)
         if abs(v - m) < 3 * tot:
             status = "PASS"
         else:   # beyond the DSMC's error: a FAIL only if the grid's error is known
             status = "FAIL" if math.isfinite(grid_err) else "UNDECIDED"
         rule = (f"PASS if /deterministic - DSMC/ < 3 (DSMC error (+) grid error), else FAIL; the DSMC error from the "
-                f"scatter of {n_fields} runs on independent fields, the grid error the change from the coarse grid to "
-                "the fine one" + ("" if len(vals) > 1 else "; not measured in the quick run, which says UNDECIDED "
-                                  "where the DSMC error alone does not cover the difference"))
-        s = sols[-1]
+                f"scatter of {n_fields} runs on independent fields, the grid error the angles' extrapolation "
+                "correction (+) the change from 4 to 8 force bins a decade"
+                + ("; not measured in the quick run, which says UNDECIDED where the DSMC error alone does not "
+                   "cover the difference" if quick else ""))
+        s = sols[0 if quick else 2]   # the finest in angles
         checks.append(Check(
             f"mean-field equation, deterministic against DSMC: {key}"
             f"{'' if key == 'bottom integral' else ' below h/2'} (layer h = {H_DET:g})",
             "(this package: the two solutions of the same equation agree)", "", m, se, status, rule,
             f"DSMC {m:.4f} +- {se:.4f} ({n_fields} runs of {n} samples, each on its own field from 256 samples a row: "
-            f"{', '.join(f'{p[key]:.4f}' for p in per_field)}); deterministic {', '.join(f'{vv[key]:.4f} (grid {g[0]} x {g[1]}/decade)' for vv, g in zip(vals, GRIDS_FULL))}"
-            f"; difference {v - m:+.4f}; {s.passes} passes, last change of mu {s.change:.1e}, {s.seconds:.0f} s",
+            f"{', '.join(f'{p[key]:.4f}' for p in per_field)}); deterministic "
+            f"{', '.join(f'{vv[key]:.4f} (grid {g[0]} x {g[1]}/decade)' for vv, g in zip(vals, grids))}"
+            f", {how}; difference {v - m:+.4f}; {s.passes} passes, last change of mu {s.change:.1e}, "
+            f"{sum(x.seconds for x in sols):.0f} s in all",
             derived=f"{v:.4f} (deterministic solution)"))
     return checks

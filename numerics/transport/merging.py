@@ -14,7 +14,9 @@ arrivals A (per unit width) give ``mu = A / (rho dz)``, and produce births:
 * with probability P(K = k), k >= 1, a merge, of which the arrival is the carrier with
   probability 1/(k + 1): the resultant of k + 1 arrivals of the cell, i.e. the
   (k + 1)-fold Cartesian convolution of the cell's arrival distribution, each pair sum
-  binned on the grid (compiled).
+  binned on the grid (compiled; where a pair's sum falls depends only on the two force
+  bins and the angle difference, so it is tabulated once per grid, and the carriers are
+  cut into blocks run in parallel and summed in a fixed order).
 
 Births fly out of the cell (the fraction ``lam |cos| (1 - E) / dz`` of a uniformly born
 chain) or arrive within it; chains going up are swept from the bottom.  Depth is
@@ -34,6 +36,7 @@ import math
 import time
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from ..jit import kernel
@@ -180,6 +183,7 @@ def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: fl
     esc = lam * ac[:, None] * (1 - E) / dz
     down = (c > 0)[:, None]
     kth, kf, kw = _split_kernel(law, theta_max, grid, dth)
+    tab = _pair_table(nth, f, lf0, grid.per_decade)
     fx = np.sin(theta)[:, None] * f[None, :]
     fz = np.cos(theta)[:, None] * f[None, :]
     # the load: 1/spacing vertical chains per width (theta = 0 is the middle bin), each
@@ -208,7 +212,7 @@ def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: fl
             for _ in range(INNER):
                 a = phi * (1 - E) + lag_up[j] + own
                 m = a.sum() / (rho * dz)
-                b, sp_, mg, lost = _births(a, m, kth, kf, kw, f, fx, fz, lf0, grid.per_decade)
+                b, sp_, mg, lost = _births(a, m, kth, kf, kw, f, tab, grid.per_decade)
                 own = b * (1 - esc)
             arrivals[j] = a
             new_mu[j] = m
@@ -245,7 +249,7 @@ def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: fl
                      change=change, seconds=time.perf_counter() - t0)
 
 
-def _births(a, mu, kth, kf, kw, f, fx, fz, lf0, per_decade):
+def _births(a, mu, kth, kf, kw, f, tab, per_decade):
     """Births in a cell from its arrivals ``a`` (per width): splits with probability
     exp(-mu), merges for K >= 1.  Returns (births, split defects, merge defects, force
     dropped below the cutoff), per unit width."""
@@ -276,7 +280,6 @@ def _births(a, mu, kth, kf, kw, f, fx, fz, lf0, per_decade):
     pbar = a / tot
     idx = np.flatnonzero(pbar.ravel() > 1e-10)   # partners below 1e-10 of the arrivals: left out
     pw = pbar.ravel()[idx]
-    px, pz = fx.ravel()[idx], fz.ravel()[idx]
     conv = pbar.ravel().copy()
     merge_defects = 0.0
     k = 0
@@ -286,7 +289,7 @@ def _births(a, mu, kth, kf, kw, f, fx, fz, lf0, per_decade):
         k += 1
         pk *= mu / k
         tail -= pk
-        conv, dl = _convolve(conv, px, pz, pw, fx.ravel(), fz.ravel(), lf0, per_decade, nth, nf)
+        conv, dl = _convolve(conv, idx, pw, tab, nth, nf)
         share = tot * pk / (k + 1)
         out += share * conv.reshape(nth, nf)
         lost += share * dl
@@ -295,50 +298,109 @@ def _births(a, mu, kth, kf, kw, f, fx, fz, lf0, per_decade):
     return out, split_defects, merge_defects, lost
 
 
-@kernel
-def _convolve(c, px, pz, pw, fx, fz, lf0, per_decade, nth, nf):  # pragma: no cover - compiled
-    """The distribution of the sum of a vector from ``c`` (on the grid) and one from the
-    atoms (px, pz, pw), binned on the grid; the force below the cutoff is returned apart."""
-    out = np.zeros(nth * nf)
-    lost = 0.0
+#: the columns of a pair table (see :func:`_pair_table`)
+SHIFT, QT, JF, PF, R, LOST, KIND = range(7)
+BINNED, BELOW, ZERO = 0, 1, 2
+
+
+def _pair_table(nth: int, f: np.ndarray, lf0: float, per_decade: int) -> np.ndarray:
+    """Where the sum of two grid vectors falls, by (angle difference, force bin of the
+    one, force bin of the other), shared between neighbouring bins: the angle linearly,
+    the force so that the expected force is exact.
+
+    The grid is uniform in angle, so the sum of bins (i_theta, i_f) and (j_theta, j_f) is
+    the sum for the difference d = i_theta - j_theta rotated by j_theta bins: tabulated
+    once per grid, a convolution is then table lookups.  Row (d * nf + i_f) * nf + j_f
+    (one cache line each), columns: ``SHIFT`` (angle bins from j_theta to the lower
+    neighbour of the sum) and ``QT`` (the upper neighbour's share); ``JF`` (lower force
+    bin) and ``PF``; ``R`` (the sum's force); ``LOST`` (the force of the lower force share
+    per unit weight, lost where that bin lies below the grid: a sum binned at all is at
+    most half a bin below the lowest centre, so its upper share is always on the grid);
+    ``KIND``: ``BINNED``, ``BELOW`` the whole grid (``R`` is lost) or a ``ZERO`` sum.
+    """
     dth = 2 * math.pi / nth
-    step = 10.0 ** (1.0 / per_decade) - 1.0
+    nf = f.size
+    d = np.arange(nth)[:, None, None] * dth
+    fi, fj = f[None, :, None], f[None, None, :]
+    # in the frame of the second vector (along its own axis) the first is at angle d
+    ry = np.broadcast_to(fi * np.sin(d), (nth, nf, nf))
+    rz = fj + fi * np.cos(d)
+    r = np.hypot(ry, rz)
+    t = np.arctan2(ry, rz) / dth
+    shift = np.floor(t)
+    with np.errstate(divide="ignore"):
+        u = (np.log10(r) - lf0) * per_decade - 0.5
+    kind = np.where(r <= 0.0, ZERO, np.where(u < -0.5, BELOW, BINNED))
+    u = np.where(kind == BINNED, u, 0.0)
+    jf = np.floor(u)
+    pf = (10.0 ** ((u - jf) / per_decade) - 1.0) / (10.0 ** (1.0 / per_decade) - 1.0)
+    lost = r * 10.0 ** ((jf - u) / per_decade) * (1.0 - pf)
+    cols = (shift, t - shift, jf, pf, r, lost, kind)   # the order of SHIFT ... KIND
+    return np.stack([np.broadcast_to(c, (nth, nf, nf)).ravel() for c in cols], axis=1).astype(float)
+
+
+#: the carriers of a convolution are cut into this many blocks, summed in order at the end:
+#: the blocks run in parallel and the result does not depend on the number of threads
+BLOCKS = 16
+
+
+@kernel(parallel=True)
+def _convolve(c, idx, pw, tab, nth, nf):  # pragma: no cover - compiled
+    """The distribution of the sum of a vector from ``c`` (on the grid) and one from the
+    partners (grid bins ``idx`` with weights ``pw``), binned on the grid by the pair
+    table ``tab`` (:func:`_pair_table`); the force below the cutoff is returned apart."""
+    n = c.shape[0]
+    outs = np.zeros((BLOCKS, nth * nf))
+    losts = np.zeros(BLOCKS)
     floor = 1e-10 * c.max()   # bins holding less than 1e-10 of the largest are left out
-    for i in range(c.shape[0]):
-        ci = c[i]
-        if ci <= floor:
-            continue
-        for j in range(pw.shape[0]):
-            rx = fx[i] + px[j]
-            rz = fz[i] + pz[j]
-            r = math.hypot(rx, rz)
-            wgt = ci * pw[j]
-            if r <= 0.0:
+    jth, jfr = idx // nf, idx % nf
+    for blk in numba.prange(BLOCKS):
+        # each block writes its own row of outs and losts (no scalar shared by the blocks)
+        out = outs[blk]
+        for i in range(blk * n // BLOCKS, (blk + 1) * n // BLOCKS):
+            ci = c[i]
+            if ci <= floor:
                 continue
-            # continuous bin positions (bin centres at integers), shared between neighbours:
-            # the angle linearly, the force so that the expected force is exact
-            u = (math.log10(r) - lf0) * per_decade - 0.5
-            if u < -0.5:
-                lost += wgt * r
-                continue
-            t = (math.atan2(rx, rz) + math.pi) / dth - 0.5
-            it = int(math.floor(t))
-            qt = t - it
-            jf = int(math.floor(u))
-            pf = (10.0 ** ((u - jf) / per_decade) - 1.0) / step
-            for a in range(2):
-                ia = (it + a) % nth
-                wa = wgt * (qt if a else 1.0 - qt)
-                for b in range(2):
-                    jb = jf + b
-                    wb = wa * (pf if b else 1.0 - pf)
-                    if jb < 0:
-                        lost += wb * r * (10.0 ** ((jb - u) / per_decade))
-                        continue
-                    if jb >= nf:
-                        jb = nf - 1
-                    out[ia * nf + jb] += wb
-    return out, lost
+            ith, ifr = i // nf, i % nf
+            for j in range(pw.shape[0]):
+                d = ith - jth[j]
+                if d < 0:
+                    d += nth
+                row = tab[(d * nf + ifr) * nf + jfr[j]]
+                kind = row[KIND]
+                if kind == ZERO:
+                    continue
+                wgt = ci * pw[j]
+                if kind == BELOW:
+                    losts[blk] += wgt * row[R]
+                    continue
+                it = jth[j] + int(row[SHIFT])
+                jf = int(row[JF])
+                qt, pf = row[QT], row[PF]
+                for a in range(2):
+                    ia = it + a
+                    if ia >= nth:
+                        ia -= nth
+                    elif ia < 0:
+                        ia += nth
+                    wa = wgt * (qt if a else 1.0 - qt)
+                    for b in range(2):
+                        jb = jf + b
+                        if jb < 0:   # b = 0 only (see LOST)
+                            losts[blk] += wa * row[LOST]
+                            continue
+                        if jb >= nf:
+                            jb = nf - 1
+                        out[ia * nf + jb] += wa * (pf if b else 1.0 - pf)
+    # summed in block order by plain loops (under parallel=True numba would turn np.sum
+    # into a reduction whose order depends on the threads)
+    total = np.zeros(nth * nf)
+    lost = 0.0
+    for blk in range(BLOCKS):
+        lost += losts[blk]
+        for k in range(nth * nf):
+            total[k] += outs[blk, k]
+    return total, lost
 
 
 def solve_scene(scene, grid: MergeGrid = MergeGrid()) -> MergeSlab:

@@ -113,3 +113,61 @@ def test_deterministic_solver_refuses_bad_grids():
     with pytest.raises(ValueError, match="cutoff"):
         from chainsplit.numerics.laws import get_law
         solve_merging_slab(get_law("independent-angles"), 0.5, 50.0, 17.9, 0.028, 4.0, 0.008, 0.01)
+
+
+def _direct_convolution(c, idx, pw, fx, fz, lf0, per_decade, nth, nf):
+    """Every pair summed as vectors and binned from its own angle and force (no table):
+    the angle shared linearly between neighbouring bins, the force so that the expected
+    force is exact; what falls below the grid's lowest edge is counted as lost force
+    (``partial`` counts the pairs whose lower force share alone falls below it)."""
+    out, lost, partial = np.zeros(nth * nf), 0.0, 0
+    dth, step = 2 * math.pi / nth, 10.0 ** (1.0 / per_decade) - 1.0
+    for i in np.flatnonzero(c > 1e-10 * c.max()):
+        for j, w in zip(idx, pw):
+            rx, rz = fx[i] + fx[j], fz[i] + fz[j]
+            r, wgt = math.hypot(rx, rz), c[i] * w
+            u = (math.log10(r) - lf0) * per_decade - 0.5
+            if u < -0.5:
+                lost += wgt * r
+                continue
+            t = (math.atan2(rx, rz) + math.pi) / dth - 0.5
+            it, jf = math.floor(t), math.floor(u)
+            qt, pf = t - it, (10.0 ** ((u - jf) / per_decade) - 1.0) / step
+            for a, wa in ((0, 1 - qt), (1, qt)):
+                for b, wb in ((0, 1 - pf), (1, pf)):
+                    if jf + b < 0:
+                        lost += wgt * wa * wb * r * 10.0 ** ((jf + b - u) / per_decade)
+                        partial += 1
+                    else:
+                        out[((it + a) % nth) * nf + min(jf + b, nf - 1)] += wgt * wa * wb
+    return out, lost, partial
+
+
+def test_tabulated_convolution_is_the_direct_binning_of_every_pair():
+    # the solver bins pair sums through a table of (angle difference, force bins); on a
+    # small grid with random weights it must equal summing every pair directly, and give
+    # the same numbers whatever the number of threads
+    import numba
+
+    from chainsplit.numerics.transport.merging import _convolve, _pair_table
+    nth, nf, per_decade, lf0 = 15, 7, 2, -2.0
+    theta = -math.pi + (np.arange(nth) + 0.5) * 2 * math.pi / nth
+    f = 10 ** (lf0 + (np.arange(nf) + 0.5) / per_decade)
+    fx, fz = (np.sin(theta)[:, None] * f).ravel(), (np.cos(theta)[:, None] * f).ravel()
+    rng = np.random.default_rng(5)
+    c = rng.random(nth * nf) ** 4
+    idx = np.sort(rng.choice(nth * nf, 60, replace=False))
+    pw = rng.random(idx.size)
+    tab = _pair_table(nth, f, lf0, per_decade)
+    got, lost = _convolve(c, idx, pw, tab, nth, nf)
+    ref, ref_lost, partial = _direct_convolution(c, idx, pw, fx, fz, lf0, per_decade, nth, nf)
+    assert partial > 0 and np.count_nonzero(ref) > nth   # the case exercises every branch
+    np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-14)
+    assert math.isclose(lost, ref_lost, rel_tol=1e-12)
+    n0 = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = _convolve(c, idx, pw, tab, nth, nf)
+    finally:
+        numba.set_num_threads(n0)
+    assert np.array_equal(one[0], got) and one[1] == lost
