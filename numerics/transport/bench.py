@@ -1,9 +1,9 @@
 """What accuracy costs in time: the deterministic solver against the Monte Carlo
 (``chainsplit bench transport``).
 
-Two quantities: the mid-layer stress ratio of a confined slab, and the bottom integral of
-a box (the shipped ``annealed`` box with --quick, Figure 4's 500 x 400 otherwise).  For
-each: the solver at several resolutions (error against its finest one) and the Monte
+Three quantities: the mid-layer stress ratio of a confined slab, the bottom integral of
+a box (the shipped ``annealed`` box with --quick, Figure 4's 500 x 400 otherwise), and the
+stress ratio of the mean-field equation with merging in a layer.  For each: the solver at several resolutions (error against its finest one) and the Monte
 Carlo at several sample counts (error: its standard error, with its distance from the
 reference beside it), with the measured wall time of each, in one table and one log-log
 plot.  Then the speed targets.  All from one run on one machine.
@@ -54,6 +54,44 @@ def _mc_ratio(r):
     return a / b, a / b * math.hypot(ea / a, eb / b)
 
 
+def _mean_field_study(quick: bool) -> list:
+    """The mean-field equation's stress ratio below h/2 in a layer (the ``confined-mean-field``
+    scene, h = 50 with --quick, else 100): the deterministic solver on grids of N angles x
+    bins a decade (error against its extrapolation to infinitely many angles from 31, 61
+    and 121, ``numerics.richardson``), and the DSMC at several sample counts, each count run
+    on 4 independent fields (error: the scatter of the 4, since one field's own error
+    misses its sampling error; time: the 4 runs)."""
+    from ..richardson import extrapolate
+    from .merging import MergeGrid, solve_scene
+    h = 50.0 if quick else 100.0
+    pd = 4 if quick else 8
+    scene = load("confined-mean-field", [f"geometry.height={h}", "tallies.field_cells=[1, 10]"])
+    name = f"mean-field layer sigma_xx/sigma_zz below h/2 (h = {h:g})"
+
+    def ratio(s):
+        z = s.z > h / 2
+        return float(s.sigma_xx[z].sum() / s.sigma_zz[z].sum())
+    sols = {}
+    for nth in (31, 61, 121):
+        sols[nth], _ = _timed(lambda: solve_scene(scene, MergeGrid(nth, pd)))
+    ext = extrapolate([ratio(sols[n]) for n in (31, 61, 121)], (31, 61, 121))
+    rows = [(name, "solver", f"31, 61, 121 angles x {pd}/decade extrapolated (reference; order {ext.order:.2f})",
+             ext.value, ext.error / abs(ext.value), sum(s.seconds for s in sols.values()))]
+    rows += [(name, "solver", f"{n} angles x {pd}/decade", ratio(sols[n]),
+              abs(ratio(sols[n]) - ext.value) / abs(ext.value), sols[n].seconds) for n in (31, 61, 121)]
+    for k in ((64, 256) if quick else (64, 256, 1024)):
+        vals, t0 = [], time.perf_counter()
+        for i in range(4):
+            r = run(scene, k, seed=100 + i)
+            xx, zz = r.field("sigma_xx").mean.ravel(), r.field("sigma_zz").mean.ravel()
+            vals.append(xx[5:].sum() / zz[5:].sum())
+        m = sum(vals) / 4
+        se = math.sqrt(sum((v - m) ** 2 for v in vals) / 12)
+        rows.append((name, "Monte Carlo", f"4 fields x {k} samples (|MC - ref| / ref = "
+                     f"{abs(m - ext.value) / abs(ext.value):.1e})", m, se / abs(ext.value), time.perf_counter() - t0))
+    return rows
+
+
 def transport_bench(quick: bool = False) -> dict:
     slab = load("confined", ["geometry.height=50"])   # the Monte Carlo as shipped: full branching, roulette
     rows = _study("confined slab sigma_xx/sigma_zz (2-D, 60deg, h = 50)", slab, _slab_ratio,
@@ -67,6 +105,7 @@ def transport_bench(quick: bool = False) -> dict:
     rows += _study("bottom integral of the box " + ("200 x 100" if quick else "500 x 400"), box,
                    lambda r: r.wall_forces["bottom"][-1], [(64, 4), (128, 8)], (256, 16) if quick else (192, 12),
                    mc_bottom, (4096, 16384, 65536) if quick else (4096, 16384, 65536, 262144))
+    rows += _mean_field_study(quick)
     targets = {}
     # 2-D slab at H = H_c / 2 converged to 1e-6: the default resolution against a fine one
     s = load("confined")
@@ -105,8 +144,9 @@ def write_report(res: dict, out: Path) -> list[Path]:
     lines += ["", "## Speed targets", "", "| what | value |", "|---|---|"]
     lines += [f"| {k} | {v:.3g} |" for k, v in res["targets"].items()]
     (out / "bench_transport.md").write_text("\n".join(lines) + "\n")
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    for ax, q in zip(axes, dict.fromkeys(r[0] for r in res["rows"])):
+    quantities = list(dict.fromkeys(r[0] for r in res["rows"]))
+    fig, axes = plt.subplots(1, len(quantities), figsize=(5.5 * len(quantities), 4.2))
+    for ax, q in zip(axes, quantities):
         for m, style in (("solver", "o-"), ("Monte Carlo", "s--")):
             pts = [(t, e) for qq, mm, _, _, e, t in res["rows"] if qq == q and mm == m and e > 0]
             if pts:
