@@ -323,15 +323,23 @@ def cmd_transport(args) -> int:
 
 def _transport_mean_field(scene, args) -> int:
     """The nonlinear mean-field equation, solved deterministically (laterally uniform layer)."""
-    from chainsplit.numerics.transport.merging import MergeGrid, solve_scene
-    if args.cells is not None or getattr(args, "extrapolate", False):
-        raise UsageError("--cells and --extrapolate are for the linear solver; the mean-field solver's depth cells "
-                         "are lambda/4 (--angles sets its number of angles, an odd integer >= 9)")
+    from chainsplit.numerics.transport.merging import MergeGrid, solve_scene, solve_scene_extrapolated
+    if args.cells is not None:
+        raise UsageError("--cells is for the linear solver; the mean-field solver's depth cells are lambda/4 "
+                         "(--angles sets its number of angles, an odd integer >= 9)")
+    ext = None
     try:
-        res = solve_scene(scene, MergeGrid(n_theta=args.angles) if args.angles is not None else MergeGrid())
+        grid = MergeGrid(n_theta=args.angles) if args.angles is not None else MergeGrid()
+        if getattr(args, "extrapolate", False):
+            res, ext = solve_scene_extrapolated(scene, grid)
+        else:
+            res = solve_scene(scene, grid)
     except ValueError as e:
         raise UsageError(str(e)) from None
     rec = res.summary()
+    if ext is not None:
+        rec["extrapolated"] = {k: (v if k == "grids" else {"value": v.value, "error": v.error, "order": v.order})
+                               for k, v in ext.items()}
     if args.json:
         print(json.dumps(rec, indent=2))
         return 0
@@ -339,6 +347,11 @@ def _transport_mean_field(scene, args) -> int:
           f"{res.passes} passes) in {res.seconds:.1f} s")
     print(f"  bottom integral = {rec['bottom_integral']:.6g}; sigma_xx/sigma_zz in the middle fifth = "
           f"{rec['stress_ratio_mid']:.6g}; deepest mu = {res.mu[-2]:.4f}")
+    if ext is not None:
+        angles = ", ".join(str(g["angles"]) for g in ext["grids"])
+        for key in ("stress_ratio_mid", "bottom_integral"):
+            e = ext[key]
+            print(f"  {key} extrapolated from {angles} angles: {e.value:.6g} +- {e.error:.2g} (order {e.order:.2f})")
     return 0
 
 
@@ -503,7 +516,8 @@ def build_parser() -> argparse.ArgumentParser:
         t.add_argument("--angles", type=int, default=None, help="directions (2-D) or Gauss points in mu (3-D)")
         t.add_argument("--cells", type=int, default=None, help="depth cells per mean free path (default 40)")
         t.add_argument("--extrapolate", action="store_true",
-                       help="2-D slabs: solve with N and 2N angles and extrapolate to N -> infinity")
+                       help="2-D slabs: solve with N and 2N angles and extrapolate to N -> infinity; mean-field "
+                            "layers: N, 2N - 1 and 4N - 3 angles, the order measured")
         t.add_argument("--json", action="store_true", help="print one JSON object")
         t.set_defaults(func=func)
 

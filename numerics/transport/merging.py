@@ -41,7 +41,7 @@ import numpy as np
 
 from ..jit import kernel
 
-__all__ = ["KERNEL_DRAWS", "MergeGrid", "MergeSlab", "solve_merging_slab", "solve_scene"]
+__all__ = ["KERNEL_DRAWS", "MergeGrid", "MergeSlab", "solve_merging_slab", "solve_scene", "solve_scene_extrapolated"]
 
 KERNEL_DRAWS = 1 << 18
 KERNEL_SEED = 2024
@@ -401,6 +401,26 @@ def _convolve(c, idx, pw, tab, nth, nf):  # pragma: no cover - compiled
         for k in range(nth * nf):
             total[k] += outs[blk, k]
     return total, lost
+
+
+def solve_scene_extrapolated(scene, grid: MergeGrid = MergeGrid()) -> tuple[MergeSlab, dict]:
+    """:func:`solve_scene` on N, 2N - 1 and 4N - 3 angles (N = ``grid.n_theta``: each
+    halves the angular bin), and the stress ratio in the middle fifth and the bottom
+    integral extrapolated to infinitely many angles with the order measured
+    (``numerics.richardson``; the angles are the grid's main error, docs/physics.md §9).
+
+    Returns the finest solution and {quantity: Extrapolation}; the three solutions' values
+    and seconds are under ``"grids"``."""
+    from dataclasses import replace
+
+    from ..richardson import extrapolate
+    ns = (grid.n_theta, 2 * grid.n_theta - 1, 4 * grid.n_theta - 3)
+    sols = [solve_scene(scene, replace(grid, n_theta=n)) for n in ns]
+    recs = [s.summary() for s in sols]
+    out = {key: extrapolate([r[key] for r in recs], ns) for key in ("stress_ratio_mid", "bottom_integral")}
+    out["grids"] = [{"angles": n, "stress_ratio_mid": r["stress_ratio_mid"], "bottom_integral": r["bottom_integral"],
+                     "seconds": s.seconds} for n, r, s in zip(ns, recs, sols)]
+    return sols[-1], out
 
 
 def solve_scene(scene, grid: MergeGrid = MergeGrid()) -> MergeSlab:

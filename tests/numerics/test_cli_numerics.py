@@ -52,3 +52,24 @@ def test_transport_of_a_mean_field_layer(capsys):
     assert main(["transport", "confined-mean-field", "--cells", "10"]) == 2
     assert main(["transport", "fig4", "--set", "medium.kind=mean-field"]) == 2
     assert "laterally uniform layer only" in capsys.readouterr().err
+    # --extrapolate: 9, 17 and 33 angles, the order measured, each grid's values recorded
+    assert main(["transport", "confined-mean-field", "--set", "geometry.height=10", "--angles", "9",
+                 "--extrapolate", "--json"]) == 0
+    ext = json.loads(capsys.readouterr().out)["extrapolated"]
+    assert [g["angles"] for g in ext["grids"]] == [9, 17, 33]
+    assert set(ext["stress_ratio_mid"]) == {"value", "error", "order"}
+
+
+def test_mean_field_extrapolation_in_the_angles_is_closer_than_its_finest_grid():
+    # the extrapolation from 9, 17 and 33 angles against a direct solution on 129 angles
+    # (whose own angular error is about 1/16 of the 33-angle one at the order measured,
+    # about 2): closer than the finest grid, and within its stated error
+    from chainsplit.numerics.mc.scene import load
+    from chainsplit.numerics.transport.merging import MergeGrid, solve_scene, solve_scene_extrapolated
+    sc = load("confined-mean-field", ["geometry.height=30"])
+    finest, ext = solve_scene_extrapolated(sc, MergeGrid(9, 2))
+    ref = solve_scene(sc, MergeGrid(129, 2)).summary()
+    for key in ("stress_ratio_mid", "bottom_integral"):
+        e, fine = ext[key], finest.summary()[key]
+        assert abs(e.value - ref[key]) < 0.5 * abs(fine - ref[key]), (key, e, fine, ref[key])
+        assert abs(e.value - ref[key]) < e.error, (key, e, ref[key])
