@@ -3,7 +3,8 @@
 
 Three quantities: the mid-layer stress ratio of a confined slab, the bottom integral of
 a box (the shipped ``annealed`` box with --quick, Figure 4's 500 x 400 otherwise), and the
-stress ratio of the mean-field equation with merging in a layer.  For each: the solver at several resolutions (error against its finest one) and the Monte
+stress ratio of the mean-field equation with merging in a layer.  For each: the solver at
+several resolutions (error against its finest one, or its extrapolation) and the Monte
 Carlo at several sample counts (error: its standard error, with its distance from the
 reference beside it), with the measured wall time of each, in one table and one log-log
 plot.  Then the speed targets.  All from one run on one machine.
@@ -71,9 +72,7 @@ def _mean_field_study(quick: bool) -> list:
     def ratio(s):
         z = s.z > h / 2
         return float(s.sigma_xx[z].sum() / s.sigma_zz[z].sum())
-    sols = {}
-    for nth in (31, 61, 121):
-        sols[nth], _ = _timed(lambda: solve_scene(scene, MergeGrid(nth, pd)))
+    sols = {nth: solve_scene(scene, MergeGrid(nth, pd)) for nth in (31, 61, 121)}
     ext = extrapolate([ratio(sols[n]) for n in (31, 61, 121)], (31, 61, 121))
     rows = [(name, "solver", f"31, 61, 121 angles x {pd}/decade extrapolated (reference; order {ext.order:.2f})",
              ext.value, ext.error / abs(ext.value), sum(s.seconds for s in sols.values()))]

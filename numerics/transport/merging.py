@@ -311,7 +311,7 @@ def _pair_table(nth: int, f: np.ndarray, lf0: float, per_decade: int) -> np.ndar
     The grid is uniform in angle, so the sum of bins (i_theta, i_f) and (j_theta, j_f) is
     the sum for the difference d = i_theta - j_theta rotated by j_theta bins: tabulated
     once per grid, a convolution is then table lookups.  Row (d * nf + i_f) * nf + j_f
-    (one cache line each), columns: ``SHIFT`` (angle bins from j_theta to the lower
+    (its numbers side by side, so a lookup touches one place), columns: ``SHIFT`` (angle bins from j_theta to the lower
     neighbour of the sum) and ``QT`` (the upper neighbour's share); ``JF`` (lower force
     bin) and ``PF``; ``R`` (the sum's force); ``LOST`` (the force of the lower force share
     per unit weight, lost where that bin lies below the grid: a sum binned at all is at
