@@ -219,7 +219,7 @@ def _figure(ctx, fd, md, xd, rho, lam, derived, n_frozen, n_mf) -> None:
 #: per decade of force).  The full run doubles the angles twice at 8 bins a decade (the
 #: angles are the grid's main error: extrapolated, with the order measured) and adds 61
 #: angles at 4 bins a decade (the change measures the force bins' error); about 4 s, then
-#: 7, 18, 40 and 9 s on this machine's 2 cores
+#: 7, 18, 79 and 9 s on this machine's 2 cores
 H_DET = 100.0
 GRIDS_QUICK = ((31, 4),)
 GRIDS_FULL = ((31, 8), (61, 8), (121, 8), (61, 4))
