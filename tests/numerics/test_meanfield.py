@@ -161,7 +161,7 @@ def test_tabulated_convolution_is_the_direct_binning_of_every_pair():
     tab = _pair_table(nth, f, lf0, per_decade)
     got, lost = _convolve(c, idx, pw, tab, nth, nf)
     ref, ref_lost, partial = _direct_convolution(c, idx, pw, fx, fz, lf0, per_decade, nth, nf)
-    assert partial > 0 and np.count_nonzero(ref) > nth   # the case exercises every branch
+    assert partial > 0 and ref_lost > 0 and np.count_nonzero(ref) > nth   # losses below the grid occur
     np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-14)
     assert math.isclose(lost, ref_lost, rel_tol=1e-12)
     n0 = numba.get_num_threads()
