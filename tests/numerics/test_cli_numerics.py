@@ -45,8 +45,10 @@ def test_transport_of_a_mean_field_layer(capsys):
     assert main(["transport", "confined-mean-field", "--set", "geometry.height=30", "--angles", "21", "--json"]) == 0
     rec = json.loads(capsys.readouterr().out)
     assert rec["solver"].startswith("mean-field")
-    # force: what the bottom and the top take, plus the cutoff's share, is the load (to the grid's loss)
-    assert rec["bottom_integral"] - rec["top_force_z"] + rec["dropped_force"] == pytest.approx(1.0, abs=0.02)
+    # force: what the bottom and the top take, plus the cutoff's share, is the load (to the grid's loss);
+    # the top's z force is negative (chains leaving upward)
+    assert rec["top_force_z"] <= 0.0
+    assert rec["bottom_integral"] + rec["top_force_z"] + rec["dropped_force"] == pytest.approx(1.0, abs=0.02)
     assert main(["transport", "confined-mean-field", "--angles", "20"]) == 2
     assert "n_theta = 20" in capsys.readouterr().err
     assert main(["transport", "confined-mean-field", "--cells", "10"]) == 2
