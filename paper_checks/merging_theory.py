@@ -267,7 +267,7 @@ def _deterministic(ctx: Context, quick: bool) -> list[Check]:
         z = s.z > H_DET / 2
         return {"merging defects": float(s.merge[z].mean()), "free defects": float(s.free[z].mean()),
                 "chains per unit width": float(s.crossing[z].mean()),
-                "sigma_xx/sigma_zz": float(s.sigma_xx[z].sum() / s.sigma_zz[z].sum()),
+                "sigma_xx/sigma_zz": s.stress_ratio_below(H_DET / 2),
                 "bottom integral": float(s.bottom_integral)}
     vals = [det(s) for s in sols]
     checks = []

@@ -68,16 +68,13 @@ def _mean_field_study(quick: bool) -> list:
     pd = 4 if quick else 8
     scene = load("confined-mean-field", [f"geometry.height={h}", "tallies.field_cells=[1, 10]"])
     name = f"mean-field layer sigma_xx/sigma_zz below h/2 (h = {h:g})"
-
-    def ratio(s):
-        z = s.z > h / 2
-        return float(s.sigma_xx[z].sum() / s.sigma_zz[z].sum())
     sols = {nth: solve_scene(scene, MergeGrid(nth, pd)) for nth in (31, 61, 121)}
-    ext = extrapolate([ratio(sols[n]) for n in (31, 61, 121)], (31, 61, 121))
+    ratio = {n: sols[n].stress_ratio_below(h / 2) for n in sols}
+    ext = extrapolate([ratio[n] for n in (31, 61, 121)], (31, 61, 121))
     rows = [(name, "solver", f"31, 61, 121 angles x {pd}/decade extrapolated (reference; order {ext.order:.2f})",
              ext.value, ext.error / abs(ext.value), sum(s.seconds for s in sols.values()))]
-    rows += [(name, "solver", f"{n} angles x {pd}/decade", ratio(sols[n]),
-              abs(ratio(sols[n]) - ext.value) / abs(ext.value), sols[n].seconds) for n in (31, 61, 121)]
+    rows += [(name, "solver", f"{n} angles x {pd}/decade", ratio[n],
+              abs(ratio[n] - ext.value) / abs(ext.value), sols[n].seconds) for n in (31, 61, 121)]
     for k in ((64, 256) if quick else (64, 256, 1024)):
         vals, t0 = [], time.perf_counter()
         for i in range(4):

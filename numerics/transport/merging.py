@@ -34,12 +34,13 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numba
 import numpy as np
 
 from ..jit import kernel
+from ..richardson import extrapolate
 
 __all__ = ["KERNEL_DRAWS", "MergeGrid", "MergeSlab", "solve_merging_slab", "solve_scene", "solve_scene_extrapolated"]
 
@@ -89,6 +90,11 @@ class MergeSlab:
     passes: int
     change: float
     seconds: float
+
+    def stress_ratio_below(self, depth: float) -> float:
+        """sigma_xx / sigma_zz summed over the depth cells whose centres lie below ``depth``."""
+        z = self.z > depth
+        return float(self.sigma_xx[z].sum() / self.sigma_zz[z].sum())
 
     def summary(self) -> dict:
         """The JSON record (``chainsplit transport --json`` of a mean-field scene)."""
@@ -411,9 +417,6 @@ def solve_scene_extrapolated(scene, grid: MergeGrid = MergeGrid()) -> tuple[Merg
 
     Returns the finest solution and {quantity: Extrapolation}; the three solutions' values
     and seconds are under ``"grids"``."""
-    from dataclasses import replace
-
-    from ..richardson import extrapolate
     ns = (grid.n_theta, 2 * grid.n_theta - 1, 4 * grid.n_theta - 3)
     sols = [solve_scene(scene, replace(grid, n_theta=n)) for n in ns]
     recs = [s.summary() for s in sols]
