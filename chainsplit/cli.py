@@ -345,6 +345,9 @@ def _transport_mean_field(scene, args) -> int:
         return 0
     print(f"scene {scene.name}: mean-field equation solved deterministically ({res.z.size} depth cells, "
           f"{res.passes} passes) in {res.seconds:.1f} s")
+    if not res.converged:
+        print(f"  NOT CONVERGED after {res.passes} passes: last change of mu {res.change:.2g}, forces leaving "
+              f"within an estimated {res.force_error:.2g} of their limit")
     print(f"  bottom integral = {rec['bottom_integral']:.6g}; sigma_xx/sigma_zz in the middle fifth = "
           f"{rec['stress_ratio_mid']:.6g}; deepest mu = {res.mu[-2]:.4f}")
     if ext is not None:

@@ -17,7 +17,11 @@ top down (:func:`prepare`): each measurement runs ``medium.mf_samples`` samples 
 current field and measures a row (``mu`` per cell from the arrivals, of which there are
 ``rho mu`` per unit area; partners from the recorded arrivals).  The samples of a run are then independent given the field, so seeds, chunks,
 workers and resume behave as for the other engines; the field comes from its own stream
-of the run's seed, and its iteration history goes into the run's record.
+of the run's seed, and its iteration history goes into the run's record.  Each
+measurement's samples are cut into ``FIELD_PARTS`` parts, each with its own stream of
+that seed (by iteration, row and part), run on the run's workers as threads (the walk
+releases the GIL) and combined in part order: the field does not depend on the number of
+workers.
 
 The force ledger of a sample has one more term, the *exchange*: force handed on by chains
 that end in a merge minus force received from partners.  It vanishes on average exactly
@@ -26,6 +30,7 @@ when the field is self-consistent; its mean and error are reported.
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 from typing import NamedTuple
 
 import numpy as np
@@ -41,6 +46,7 @@ __all__ = ["FIELD_STREAM", "UNIT", "MeanField", "cells", "prepare", "simulate_ch
 
 UNIT = 64            # samples per random stream
 FIELD_STREAM = 2 ** 40   # spawn key of the field's random stream (far from any unit's)
+FIELD_PARTS = 4      # parts of a field measurement (their own streams; run in parallel)
 DONE, NEED = 0, 1
 # the stack's columns, and the flight buffer's (fields)
 SX, SZ, SNX, SNZ, SF = range(5)
@@ -118,7 +124,7 @@ def _grid(scene: Scene, nx: int, nz: int, record: bool) -> Grid:
                 bool(scene.tallies.fields) and not record, record)
 
 
-def prepare(scene: Scene, seed: int) -> MeanField:
+def prepare(scene: Scene, seed: int, workers: int = 1) -> MeanField:
     """The self-consistent field of ``scene``, row by row in depth (module docstring).
 
     A plain Picard iteration of the whole field diverges: at a fixed ``mu`` the chain
@@ -130,10 +136,12 @@ def prepare(scene: Scene, seed: int) -> MeanField:
     is conserved), and row i is measured ``medium.mf_iterations`` times with the rows
     above it final.  Each measurement's numbers go into ``history``: the row, the change
     of its mu, its mu, and the exchange per sample (z component) with its error.
+
+    ``workers`` threads run a measurement's ``FIELD_PARTS`` parts; the field is the same
+    for any number of them.
     """
     nx, nz = cells(scene)
     n_cells = nx * nz
-    rng = np.random.Generator(np.random.SFC64(np.random.SeedSequence(seed, spawn_key=(FIELD_STREAM,))))
     mu = np.ones(n_cells)
     groups = [np.zeros((0, 2))] * n_cells
     if not scene.effects.merging:   # no partners ever: the annealed process, chain by chain
@@ -143,21 +151,34 @@ def prepare(scene: Scene, seed: int) -> MeanField:
     rho = scene.medium.defect_density
     history = []
     n = scene.medium.mf_samples
-    for it in range(scene.medium.mf_iterations):
-        for row in range(nz):
-            cols = slice(row * nx, (row + 1) * nx)
-            out = _run(scene, [rng], n, MeanField(nx, nz, mu, *_pack(groups), ()), record=True)
-            new_mu = out["arrivals"][cols] / (rho * area * n)
-            ex = out["exchange"][:, 1]
-            history.append({"row": row, "iteration": it, "max_change_mu": float(np.max(np.abs(new_mu - mu[cols]))),
-                            "mu_row_mean": float(new_mu.mean()), "exchange_z": float(ex.mean()),
-                            "exchange_z_error": float(ex.std(ddof=1) / math.sqrt(n))})
-            mu = mu.copy()
-            mu[cols] = new_mu
-            rec = out["recorded"]
-            cell = rec[:, 0].astype(np.int64)
-            for c in range(cols.start, cols.stop):
-                groups[c] = rec[cell == c, 1:]
+    sizes = [s for s in (n // FIELD_PARTS + (p < n % FIELD_PARTS) for p in range(FIELD_PARTS)) if s]
+    # a user law's sampler is built on its first draw: build it here, not in the threads
+    scene.law.pool(np.random.default_rng(0), 1, scene.theta_max, 2)
+    pool = ThreadPoolExecutor(max_workers=min(workers, len(sizes))) if workers > 1 else None
+    try:
+        for it in range(scene.medium.mf_iterations):
+            for row in range(nz):
+                cols = slice(row * nx, (row + 1) * nx)
+                field = MeanField(nx, nz, mu, *_pack(groups), ())
+                rngs = [np.random.Generator(np.random.SFC64(np.random.SeedSequence(
+                    seed, spawn_key=(FIELD_STREAM, it, row, p)))) for p in range(len(sizes))]
+                args = [(scene, [r], m, field, True) for r, m in zip(rngs, sizes)]
+                parts = list(pool.map(lambda a: _run(*a), args)) if pool else [_run(*a) for a in args]
+                arrivals = sum(o["arrivals"] for o in parts)
+                new_mu = arrivals[cols] / (rho * area * n)
+                ex = np.concatenate([o["exchange"][:, 1] for o in parts])
+                history.append({"row": row, "iteration": it, "max_change_mu": float(np.max(np.abs(new_mu - mu[cols]))),
+                                "mu_row_mean": float(new_mu.mean()), "exchange_z": float(ex.mean()),
+                                "exchange_z_error": float(ex.std(ddof=1) / math.sqrt(n))})
+                mu = mu.copy()
+                mu[cols] = new_mu
+                rec = np.concatenate([o["recorded"] for o in parts])
+                cell = rec[:, 0].astype(np.int64)
+                for c in range(cols.start, cols.stop):
+                    groups[c] = rec[cell == c, 1:]
+    finally:
+        if pool:
+            pool.shutdown()
     return MeanField(nx, nz, mu, *_pack(groups), tuple(history))
 
 
@@ -265,7 +286,7 @@ def _merging_stats(out, ms, incoming, angles, bottom_hist, scene) -> None:
     out["ms_bottom_f"] = bottom_hist
 
 
-@kernel
+@kernel(nogil=True)   # the field's measurements run it in threads
 def _walk(rng, st, stack, splits, mu, partners, start, g, sc):  # pragma: no cover - compiled
     """Run one sample's chains from the stack until it is empty (DONE) or a resource runs
     out (NEED: the chain in flight is pushed back; the caller refills and calls again)."""

@@ -232,7 +232,7 @@ def run(scene: Scene, samples: int, seed: int | None = None, workers: int = 1,
     # what every chunk shares (the mean field), made once from the seed: a resumed run
     # remakes the same one
     eng = engine(scene)
-    field = eng.prepare(scene, seed) if hasattr(eng, "prepare") else None
+    field = eng.prepare(scene, seed, workers) if hasattr(eng, "prepare") else None
 
     def finish(i, res, sec):
         done[i] = (res, sec)

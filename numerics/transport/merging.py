@@ -24,7 +24,10 @@ marched from the top, so the nonlinearity is met where it acts (a Picard iterati
 whole field diverges, as in the Monte Carlo); the two things that flow against the
 march are the arrivals of the chains born in a cell (iterated within the cell, ``INNER``
 times, from the last pass's value) and of chains going up (lagged by one pass); passes are
-repeated until mu changes by less than ``tol``.
+repeated until mu changes by less than ``tol`` and the forces leaving (through the bottom,
+the top, and below the cutoff, per unit of the load) are within ``tol_force`` of their
+limit, estimated from the geometric convergence of the last three passes: at large
+theta_M mu settles long before the force does (docs/physics.md §9).
 
 Approximations, all of them resolution: forces on the grid's bin centres (the grid's
 bins are the error; refining it is the convergence check), Poisson tail truncated where
@@ -74,7 +77,10 @@ class MergeSlab:
     """The solution, per depth cell: ``z`` centres, ``mu``, arrivals; ``crossing`` the
     chains crossing each cell's mid-plane per unit width (both ways); ``sigma_xx``,
     ``sigma_zz``; ``free``, ``split``, ``merge`` fractions of the defects; the bottom
-    integral and the force leaving through the top; passes and the last change of mu."""
+    integral and the force leaving through the top; passes and the last change of mu;
+    ``history`` per pass: (change of mu, bottom integral, top force, dropped force);
+    ``converged``: the passes ended on their tolerances, not on ``max_passes``;
+    ``force_error``: the estimated distance of the forces leaving from their limit."""
 
     z: np.ndarray
     mu: np.ndarray
@@ -90,6 +96,9 @@ class MergeSlab:
     passes: int
     change: float
     seconds: float
+    history: tuple = ()
+    converged: bool = True
+    force_error: float = 0.0
 
     def stress_ratio_below(self, depth: float) -> float:
         """sigma_xx / sigma_zz summed over the depth cells whose centres lie below ``depth``."""
@@ -104,7 +113,10 @@ class MergeSlab:
                 "stress_ratio_mid": float(self.sigma_xx[mid].sum() / self.sigma_zz[mid].sum()),
                 "z": self.z.tolist(), "mu": self.mu.tolist(), "chains_per_width": self.crossing.tolist(),
                 "free": self.free.tolist(), "split": self.split.tolist(), "merge": self.merge.tolist(),
-                "passes": self.passes, "last_change_mu": self.change, "wall_seconds": round(self.seconds, 3)}
+                "passes": self.passes, "converged": self.converged, "last_change_mu": self.change,
+                "force_error": self.force_error if math.isfinite(self.force_error) else None,
+                "pass_history": [dict(zip(("change_mu", "bottom_integral", "top_force_z", "dropped_force"), h))
+                                 for h in self.history], "wall_seconds": round(self.seconds, 3)}
 
 
 def _split_kernel(law, theta_max: float, grid: MergeGrid, dth: float):
@@ -149,7 +161,7 @@ def _shares(s_th: np.ndarray, s_f: np.ndarray, per_decade: int):
 
 def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: float, spacing: float,
                        chain_force: float, cutoff: float, grid: MergeGrid = MergeGrid(), tol: float = 2e-3,
-                       max_passes: int = 12) -> MergeSlab:
+                       max_passes: int = 40, tol_force: float = 2e-3) -> MergeSlab:
     """The laterally uniform layer under a comb of vertical chains ``spacing`` apart, each
     carrying ``chain_force``, absorbing top and bottom.
 
@@ -161,12 +173,19 @@ def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: fl
     law : SplitLaw;  theta_max : radians in [0, pi/2]
     height, lam, spacing : lengths (units of a), > 0;  rho : defects per unit area, > 0
     chain_force : > 0;  cutoff : f_c in (0, chain_force), forces below it are dropped
-    grid : MergeGrid;  tol : change of mu that ends the passes;  max_passes : int >= 1
+    grid : MergeGrid;  tol : change of mu, and ``tol_force`` the estimated distance of each
+    force leaving from its limit (per unit of the load), below which the passes end;
+    max_passes : int >= 1
     """
     for name, v in (("height", height), ("lam", lam), ("rho", rho), ("spacing", spacing),
                     ("chain_force", chain_force)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise ValueError(f"{name} = {v!r} is not allowed: a finite number > 0")
+    for name, v in (("tol", tol), ("tol_force", tol_force)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise ValueError(f"{name} = {v!r} is not allowed: a finite number > 0")
+    if isinstance(max_passes, bool) or not isinstance(max_passes, int) or max_passes < 1:
+        raise ValueError(f"max_passes = {max_passes!r} is not allowed: an integer >= 1")
     if not 0 < cutoff < chain_force:
         raise ValueError(f"cutoff = {cutoff!r} is not allowed: in (0, chain_force = {chain_force})")
     if not chain_force < grid.f_max:
@@ -200,8 +219,9 @@ def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: fl
     lag_within = np.zeros((nz, nth, nf))
     lag_up = np.zeros((nz, nth, nf))
     mu = np.zeros(nz)
-    change, passes = np.inf, 0
-    while passes < max_passes and change > tol:
+    change, passes, dforce = np.inf, 0, np.inf
+    history = []
+    while passes < max_passes and (change > tol or dforce > tol_force):
         passes += 1
         within = np.zeros((nz, nth, nf))
         up_birth = np.zeros((nz, nth, nf))
@@ -239,6 +259,10 @@ def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: fl
         lag_within, lag_up = within, up_arr
         change = float(np.max(np.abs(new_mu - mu)))
         mu = new_mu
+        forces = (float(np.sum(bottom * fz)) / load, float(np.sum(up * fz)) / load, float(births[:, 2].sum()) / load)
+        if len(history) >= 2:
+            dforce = _remaining(history[-2][1:], history[-1][1:], forces)
+        history.append((change,) + forces)
     # per cell: mean chain length density n = lam A / dz, stresses sum n f n_a n_b
     n = lam * arrivals / dz
     sxx = np.einsum("jtf,tf->j", n, fx * np.sin(theta)[:, None])
@@ -252,7 +276,22 @@ def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: fl
     return MergeSlab(z=(np.arange(nz) + 0.5) * dz, mu=total / (rho * dz), crossing=mid, sigma_xx=sxx, sigma_zz=szz,
                      free=1 - split - merge, split=split, merge=merge, bottom_integral=bottom_f / load,
                      top_force=top_f / load, dropped_force=float(births[:, 2].sum()) / load, passes=passes,
-                     change=change, seconds=time.perf_counter() - t0)
+                     change=change, seconds=time.perf_counter() - t0, history=tuple(history),
+                     converged=bool(change <= tol and dforce <= tol_force), force_error=float(dforce))
+
+
+def _remaining(f0, f1, f2) -> float:
+    """The largest distance of the forces ``f2`` from their limit, estimated from three
+    successive passes converging geometrically: the last change times r / (1 - r), with r
+    the ratio of the last two changes (infinite while the changes do not shrink)."""
+    out = 0.0
+    for a, b, c in zip(f0, f1, f2):
+        d1, d2 = abs(b - a), abs(c - b)
+        if d2 <= 1e-14:
+            continue
+        r = d2 / d1 if d1 > 0 else math.inf
+        out = max(out, d2 * r / (1 - r) if r < 1 else math.inf)
+    return out
 
 
 def _births(a, mu, kth, kf, kw, f, tab, per_decade):

@@ -45,6 +45,7 @@ def test_transport_of_a_mean_field_layer(capsys):
     assert main(["transport", "confined-mean-field", "--set", "geometry.height=30", "--angles", "21", "--json"]) == 0
     rec = json.loads(capsys.readouterr().out)
     assert rec["solver"].startswith("mean-field")
+    assert rec["converged"] and rec["force_error"] < 2e-3 and len(rec["pass_history"]) == rec["passes"]
     # force: what the bottom and the top take, plus the cutoff's share, is the load (to the grid's loss);
     # the top's z force is negative (chains leaving upward)
     assert rec["top_force_z"] <= 0.0

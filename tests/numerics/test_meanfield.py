@@ -36,6 +36,7 @@ def test_without_merging_it_is_the_annealed_process():
 
 
 def test_same_seed_same_numbers_whatever_the_chunks():
+    # workers=2 also builds the field's measurements on 2 threads (their parts in order)
     sc = _layer(medium__mf_samples=16, geometry__height=100.0)
     r1 = run(sc, 128, seed=5, chunk=64)
     r2 = run(sc, 128, seed=5, chunk=128, workers=2)
@@ -106,6 +107,34 @@ def test_deterministic_solution_agrees_with_the_dsmc():
     assert np.all(np.abs(det - mc) < 3 * np.hypot(se, grid)), (det, mc, se)
 
 
+def test_remaining_distance_of_a_geometric_sequence_is_exact():
+    # f_n = L + c r^n: three terms give r and hence the distance of the last from L
+    from chainsplit.numerics.transport.merging import _remaining
+    for L, c, r in ((1.0, 0.3, 0.7), (-0.2, -0.05, 0.9), (0.5, 0.01, 0.2)):
+        f = [L + c * r ** n for n in range(3)]
+        assert _remaining([f[0]], [f[1]], [f[2]]) == pytest.approx(abs(f[2] - L), rel=1e-9)
+    assert _remaining([0.0], [1.0], [2.5]) == math.inf   # changes that grow: not converging
+    assert _remaining([1.0, 0.0], [1.0, 0.1], [1.0, 0.15]) == pytest.approx(0.05)   # the largest of the forces
+
+
+def test_passes_run_until_the_force_leaving_is_converged():
+    # at theta_M = 60 deg mu settles many passes before the force leaving the layer does
+    # (docs/physics.md section 9; the slowest is the top's, carried by chains going up): the
+    # result of the default rule is within its stated force error of the limit, taken as a
+    # run with tolerances 20 times tighter; a coarse grid, since the rule is the grid's own
+    from chainsplit.numerics.laws import get_law
+    from chainsplit.numerics.transport.merging import MergeGrid, solve_merging_slab
+    args = (get_law("independent-angles"), math.radians(60), 200.0, 17.9, 0.028, 4.0, 0.008, 1e-5,
+            MergeGrid(11, 2, dz_over_lambda=0.5))
+    s = solve_merging_slab(*args)
+    tight = solve_merging_slab(*args, tol=1e-4, tol_force=1e-4, max_passes=80)
+    assert s.converged and tight.converged and tight.passes > s.passes
+    mu_only = solve_merging_slab(*args, tol_force=1e3)   # the old rule: mu alone
+    assert abs(mu_only.top_force - tight.top_force) > 5 * abs(s.top_force - tight.top_force)
+    for key in ("bottom_integral", "top_force", "dropped_force"):
+        assert abs(getattr(s, key) - getattr(tight, key)) < 2 * s.force_error + 2e-4, key
+
+
 def test_deterministic_solver_refuses_bad_grids():
     from chainsplit.numerics.transport.merging import MergeGrid, solve_merging_slab
     with pytest.raises(ValueError, match="n_theta"):
@@ -113,6 +142,10 @@ def test_deterministic_solver_refuses_bad_grids():
     with pytest.raises(ValueError, match="cutoff"):
         from chainsplit.numerics.laws import get_law
         solve_merging_slab(get_law("independent-angles"), 0.5, 50.0, 17.9, 0.028, 4.0, 0.008, 0.01)
+    with pytest.raises(ValueError, match="tol_force"):
+        solve_merging_slab(get_law("independent-angles"), 0.5, 50.0, 17.9, 0.028, 4.0, 0.008, 1e-5, tol_force=0.0)
+    with pytest.raises(ValueError, match="max_passes"):
+        solve_merging_slab(get_law("independent-angles"), 0.5, 50.0, 17.9, 0.028, 4.0, 0.008, 1e-5, max_passes=0)
 
 
 def _direct_convolution(c, idx, pw, fx, fz, lf0, per_decade, nth, nf):
