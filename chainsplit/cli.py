@@ -194,6 +194,13 @@ def cmd_simulate(args) -> int:
     if "bottom_integral" in summary:
         print(f"  bottom integral = {summary['bottom_integral']:.5f} +- {summary['bottom_integral_error']:.5f}"
               f"  ({'trustworthy' if st.get('trustworthy') else 'NOT trustworthy: ' + '; '.join(st.get('problems', []))})")
+    if summary.get("field_self_consistent") in ("no", "undecided"):
+        ez, ee = summary["exchange_mean"][1], summary["exchange_mean_error"][1]
+        why = ("beyond 3 standard errors of zero" if summary["field_self_consistent"] == "no" else
+               "too uncertain to say it vanishes")
+        print(f"  WARNING: the mean field is not known to be self-consistent: the z exchange (force handed on in "
+              f"merges minus received) is {ez:+.4f} +- {ee:.4f}, {why}, so its numbers need not be the mean-field "
+              f"equation's (docs/physics.md section 9 lists where this happens)")
     print(f"  largest ledger mismatch {summary['ledger_residual']:.2e}; capped samples {summary['capped_samples']}"
           + (f"; unsettled {summary['unsettled']}" if "unsettled" in summary else ""))
     print(f"  written to {out}/run.json and results.npz")

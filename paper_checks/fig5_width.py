@@ -15,10 +15,17 @@ HEIGHTS_FULL = (50, 100, 200, 400)
 def widths(ctx: Context):
     """(h, rms width, bootstrap error, RunResult) for each h."""
     hs, n = (HEIGHTS_QUICK, 8) if ctx.quick else (HEIGHTS_FULL, 100)
+    return widths_of(ctx, hs, n)
+
+
+def widths_of(ctx: Context, heights, samples: int, overrides: tuple = ()):
+    """Figure 5's box at each h of ``heights`` (``samples`` samples, scene ``overrides``):
+    (h, rms width of the mean bottom profile on ``|x| <= 3h``, its bootstrap error over the
+    samples, RunResult) for each h."""
     rng = np.random.default_rng(5)
     rows = []
-    for h in hs:
-        r = ctx.runs.shipped("fig5", n, (f"geometry.height={h}",))
+    for h in heights:
+        r = ctx.runs.shipped("fig5", samples, (f"geometry.height={h}",) + tuple(overrides))
         x = r.profile()["x"]
         per = r.bottom_samples()
         win = np.abs(x) <= 3 * h  # window: the far tails hold few, noisy chains

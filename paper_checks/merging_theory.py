@@ -26,7 +26,7 @@ from chainsplit.numerics.moments import moments
 from chainsplit.theory import merging
 
 from . import frozen_confined as fc_check
-from .common import Check, plt, save, stamp
+from .common import Check, plt, power_law_fit, save, stamp
 from .simulations import Context
 
 SEED = 4500
@@ -163,8 +163,11 @@ def run(ctx: Context) -> list[Check]:
         frozen_box = (ctx.runs.shipped("fig4", 24 if quick else 1000, ("geometry.height=400",)) if w == 500.0 else
                       ctx.runs.shipped("fig5", 100, ("geometry.height=400",)))
         base = "fig4" if w == 500.0 else "fig5"
-        mfb = ctx.runs.shipped(base, 256 if quick else 1024,
-                               ("geometry.height=400", "medium.kind=mean-field", f"medium.mf_samples={mf_samples}"))
+        if w == 500.0:
+            mfb = ctx.runs.shipped(base, 256 if quick else 1024,
+                                   ("geometry.height=400", "medium.kind=mean-field", f"medium.mf_samples={mf_samples}"))
+        else:   # the under-relaxed field of the width comparison (its run at h = 400, shared)
+            mfb = ctx.runs.shipped(base, 256, ("geometry.height=400",) + MF_POINT)
         bf, bm = frozen_box.bottom_integral(), mfb.bottom_integral()
         ex = mfb.summary()
         box_rows.append((w, bf, bm))
@@ -176,13 +179,90 @@ def run(ctx: Context) -> list[Check]:
             f"{bf.error:.4f} ({frozen_box.samples} samples); mean field minus frozen {bm.mean - bf.mean:+.4f} +- "
             f"{math.hypot(bm.error, bf.error):.4f}. A point load is where a mean field is weakest: one sample's "
             f"chains are one tree, while the field averages the trees of all samples. Exchange "
-            f"{ex['exchange_mean'][1]:+.4f} +- {ex['exchange_mean_error'][1]:.4f} (zero: self-consistent)"))
+            f"{ex['exchange_mean'][1]:+.4f} +- {ex['exchange_mean_error'][1]:.4f} (zero: self-consistent; known to be: "
+            f"{ex['field_self_consistent']})"))
 
     checks += _deterministic(ctx, quick)
     _figure(ctx, fd, mf.data, exact.data, rho, lam, derived, n_frozen, n_mf)
     for c in checks:
         c.figures = [ctx.out / "merging_theory.png"]
-    return checks
+    return checks + [_widths(ctx, quick)]
+
+
+#: the width of the response under a point load in Figure 5's box: the frozen network's
+#: runs are Figure 5's own; the mean field's field is under-relaxed (undamped, its rows
+#: swing between unchecked growth and merging away: docs/physics.md section 9)
+MF_POINT = ("medium.kind=mean-field", "medium.mf_samples=128", "medium.mf_iterations=6", "medium.mf_damping=0.5")
+WIDTH_HEIGHTS_QUICK = (50, 100)
+
+
+def _slopes_say(diff: float, err: float) -> str:
+    """What a difference of slopes (mean field minus frozen) says, by 3 combined errors."""
+    if abs(diff) <= 3 * err:
+        return "The two slopes agree within 3 combined standard errors."
+    if diff > 0:
+        return ("The mean field spreads faster: one sample's chains merge only with the average population of "
+                "all samples, which is thin away from the load, so its tree keeps branching sideways where the "
+                "frozen network's own chains would meet (a correlation the mean field leaves out).")
+    return "The mean field spreads more slowly than the frozen network."
+
+
+def _widths(ctx: Context, quick: bool) -> Check:
+    """The rms width of the bottom profile against h, frozen network against mean field,
+    with their power-law slopes (Figure 5's window and fit) over the heights where the
+    mean field is known to be self-consistent (its run's ``field_self_consistent``)."""
+    from . import fig5_width
+    hs = WIDTH_HEIGHTS_QUICK if quick else fig5_width.HEIGHTS_FULL
+    n_frozen = 8 if quick else 100   # Figure 5's runs, shared
+    n_mf = 256
+    fz = fig5_width.widths_of(ctx, hs, n_frozen)
+    mf = fig5_width.widths_of(ctx, hs, n_mf, MF_POINT)
+    h = np.array(hs, float)
+    wf, ef = np.array([r[1] for r in fz]), np.array([r[2] for r in fz])
+    wm, em = np.array([r[1] for r in mf]), np.array([r[2] for r in mf])
+    sums = [r[3].summary() for r in mf]
+    ok = np.array([s_["field_self_consistent"] == "yes" for s_ in sums])
+    table = "; ".join(f"h = {hh:g}: frozen {a:.1f} +- {da:.1f}, mean field {b:.1f} +- {db:.1f} (ratio {b / a:.2f}, "
+                      f"mean-field bottom integral {s_['bottom_integral']:.3f}, z exchange "
+                      f"{s_['exchange_mean'][1]:+.3f} +- {s_['exchange_mean_error'][1]:.3f}: self-consistent "
+                      f"{s_['field_self_consistent']})"
+                      for hh, a, da, b, db, s_ in zip(hs, wf, ef, wm, em, sums))
+    if ok.sum() >= 2:
+        sf, sef = power_law_fit(h[ok], wf[ok], ef[ok])[:2]
+        sm, sem = power_law_fit(h[ok], wm[ok], em[ok])[:2]
+        fit = (f"slopes over h = {', '.join(f'{v:g}' for v in h[ok])} (the mean field self-consistent): frozen "
+               f"{sf:.3f} +- {sef:.3f}, mean field {sm:.3f} +- {sem:.3f}, difference {sm - sf:+.3f} +- "
+               f"{math.hypot(sef, sem):.3f}. " + _slopes_say(sm - sf, math.hypot(sef, sem)))
+    else:
+        sf = sef = sm = sem = float("nan")
+        fit = "fewer than two heights with a self-consistent mean field: no slope."
+    left = [f"{v:g}" for v, k in zip(hs, ok) if not k]
+    p = plt()
+    fig, ax = p.subplots(figsize=(5.2, 4))
+    ax.errorbar(h, wf, ef, fmt="o", label=f"frozen network ({n_frozen} samples): slope {sf:.2f} +- {sef:.2f}")
+    ax.errorbar(h[ok], wm[ok], em[ok], fmt="s", label=f"mean field ({n_mf} samples): slope {sm:.2f} +- {sem:.2f}")
+    if left:
+        ax.errorbar(h[~ok], wm[~ok], em[~ok], fmt="s", mfc="none", color="C1",
+                    label="mean field, field not known to be self-consistent")
+    ax.plot(h, wf[0] * h / h[0], "k:", lw=0.8, label="slope 1")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("h (a)")
+    ax.set_ylabel("rms width of the bottom profile on |x| < 3h (a)")
+    ax.legend(fontsize=7)
+    stamp(fig, f"Figure 5's box (2w = 2400 a), two chains at +-30 deg, {LAW} {THETA}, f_c = 1e-5; mean field "
+          "128 samples a row measurement, 6 sweeps, damping 0.5")
+    fig.tight_layout()
+    save(fig, ctx.out / "merging_theory_width.png")
+    return Check(
+        "merging theory: width of the response against h under a point load (2w = 2400), frozen against mean field",
+        "(the frozen network's width grows like h)", "", sm, sem, "MEASURED",
+        "measured: the mean field's slope (this column) against the frozen network's over the same heights, both "
+        "with Figure 5's window and fit; heights where the mean field's exchange does not vanish within 3 standard "
+        "errors, or is too uncertain (3 standard errors above 0.2 of the load), are shown but not fitted",
+        f"{fit} Widths: {table}. The mean field's errors are its samples' on one field (a field's own sampling "
+        f"error is not in them)" + (f"; not fitted: h = {', '.join(left)}" if left else ""),
+        figures=[ctx.out / "merging_theory_width.png"])
 
 
 def _figure(ctx, fd, md, xd, rho, lam, derived, n_frozen, n_mf) -> None:

@@ -80,8 +80,11 @@ def scaling(quick: bool = False) -> dict:
     out["annealed_margin_collisions_per_s"] = (evs[-1] - evs[-2]) / (ts[-1] - ts[-2])
     # parallel efficiency: the same run on 1 and on 2 worker processes (process start-up,
     # pickling and the parent's reduction included)
+    # (the mean field: its field's measurements on threads, then the samples on processes)
     for label, sc, n in (("annealed", _annealed(branching="sample"), 1 << (18 if quick else 20)),
-                         ("frozen", load("fig4", ["geometry.height=200"]), 64 if quick else 200)):
+                         ("frozen", load("fig4", ["geometry.height=200"]), 64 if quick else 200),
+                         ("mean-field", load("confined-mean-field", ["geometry.height=200", "medium.mf_samples=128"]),
+                          128)):
         t1, _ = _timed(sc, n, workers=1, repeats=1)
         t2, _ = _timed(sc, n, workers=2, repeats=1)
         out[f"{label}_parallel_seconds_1_and_2_workers"] = f"{t1:.3g} / {t2:.3g}"
@@ -164,7 +167,7 @@ def write_report(res: dict, path) -> None:
             lo, hi = min(res[pk]), max(res[pk])
             table.append(f"| {name} | {var} | {lo:g} to {hi:g} (x{hi / lo:g}) | {res[ek]:.3g} |")
     table += ["", "| engine | seconds on 1 / 2 workers | parallel efficiency t1 / (2 t2) |", "|---|---|---|"]
-    for eng in ("annealed", "frozen"):
+    for eng in ("annealed", "frozen", "mean-field"):
         if f"{eng}_parallel_efficiency_2_workers" in res:
             table.append(f"| {eng} | {res[eng + '_parallel_seconds_1_and_2_workers']} | "
                          f"{res[eng + '_parallel_efficiency_2_workers']:.2f} |")

@@ -134,8 +134,12 @@ def prepare(scene: Scene, seed: int, workers: int = 1) -> MeanField:
     down: rows not yet reached keep ``mu = 1`` with partners copying the arriving chain
     (the derived fixed point, where the population neither grows nor dies and the force
     is conserved), and row i is measured ``medium.mf_iterations`` times with the rows
-    above it final.  Each measurement's numbers go into ``history``: the row, the change
-    of its mu, its mu, and the exchange per sample (z component) with its error.
+    above it final; from the second measurement on, ``medium.mf_damping`` of the row's last
+    mu is kept (an under-relaxation: under a point load in a wide box the undamped rows
+    swing between a population that grows unchecked where mu is low and one that merges
+    away where it is high, docs/physics.md §9).  Each measurement's numbers go into
+    ``history``: the row, the change of its measured mu from the last, the measured mu,
+    and the exchange per sample (z component) with its error.
 
     ``workers`` threads run a measurement's ``FIELD_PARTS`` parts; the field is the same
     for any number of them.
@@ -150,7 +154,7 @@ def prepare(scene: Scene, seed: int, workers: int = 1) -> MeanField:
     area = 2 * box.half_width * box.height / n_cells
     rho = scene.medium.defect_density
     history = []
-    n = scene.medium.mf_samples
+    n, damping = scene.medium.mf_samples, float(scene.medium.mf_damping)
     sizes = [s for s in (n // FIELD_PARTS + (p < n % FIELD_PARTS) for p in range(FIELD_PARTS)) if s]
     # a user law's sampler is built on its first draw: build it here, not in the threads
     scene.law.pool(np.random.default_rng(0), 1, scene.theta_max, 2)
@@ -165,10 +169,12 @@ def prepare(scene: Scene, seed: int, workers: int = 1) -> MeanField:
                 args = [(scene, [r], m, field, True) for r, m in zip(rngs, sizes)]
                 parts = list(pool.map(lambda a: _run(*a), args)) if pool else [_run(*a) for a in args]
                 arrivals = sum(o["arrivals"] for o in parts)
-                new_mu = arrivals[cols] / (rho * area * n)
+                measured = arrivals[cols] / (rho * area * n)
+                new_mu = measured if it == 0 else damping * mu[cols] + (1 - damping) * measured
                 ex = np.concatenate([o["exchange"][:, 1] for o in parts])
-                history.append({"row": row, "iteration": it, "max_change_mu": float(np.max(np.abs(new_mu - mu[cols]))),
-                                "mu_row_mean": float(new_mu.mean()), "exchange_z": float(ex.mean()),
+                history.append({"row": row, "iteration": it,
+                                "max_change_mu": float(np.max(np.abs(measured - mu[cols]))),
+                                "mu_row_mean": float(measured.mean()), "exchange_z": float(ex.mean()),
                                 "exchange_z_error": float(ex.std(ddof=1) / math.sqrt(n))})
                 mu = mu.copy()
                 mu[cols] = new_mu

@@ -53,10 +53,12 @@ class Medium:
     mean_free_path: float | None = None   # annealed; default 1/(2 a rho) (2-D), 1/(pi a^2 rho) (3-D)
     discs: str = "straddle"       # frozen: centres anywhere in the box ('straddle') or discs wholly 'inside'
     # mean-field: the field grid [nx, nz] ([0, 0]: cells about lambda wide), the
-    # measurements per row of it and the samples each one runs (meanfield.py)
+    # measurements per row of it and the samples each one runs; the share of a row's
+    # last mu kept at each re-measurement (meanfield.py)
     mf_cells: list = field(default_factory=lambda: [0, 0])
     mf_iterations: int = 3
     mf_samples: int = 64
+    mf_damping: float = 0.0
 
 
 @dataclass
@@ -289,9 +291,11 @@ def _check_mean_field(s: Scene) -> None:
         _fail("medium.mf_iterations", m.mf_iterations, "an integer in [1, 20] (measurements per row of the field)")
     if not isinstance(m.mf_samples, int) or not 2 <= m.mf_samples <= 100_000:
         _fail("medium.mf_samples", m.mf_samples, "an integer in [2, 100000]")
+    if isinstance(m.mf_damping, bool) or not isinstance(m.mf_damping, (int, float)) or not 0 <= m.mf_damping <= 0.9:
+        _fail("medium.mf_damping", m.mf_damping, "a number in [0, 0.9] (the share of a row's last mu kept)")
     if m.kind != "mean-field":
         defaults = Medium()
-        for name in ("mf_cells", "mf_iterations", "mf_samples"):
+        for name in ("mf_cells", "mf_iterations", "mf_samples", "mf_damping"):
             value, default = getattr(m, name), getattr(defaults, name)
             if isinstance(value, tuple):   # a cell list may come as a tuple
                 value = list(value)

@@ -411,6 +411,11 @@ def stress_ratio_mid(result: dict) -> Estimate:
     return ratio_of_means(m[:, 0], m[:, 1])
 
 
+#: the largest 3-standard-error band of the mean field's exchange (a share of the load)
+#: within which a field is called self-consistent
+EXCHANGE_KNOWN = 0.2
+
+
 def summarize(result: dict, samples: int, seconds: float, uniform_load: bool = False) -> dict:
     """The tallies' part of a run's JSON record (with ``uniform_load`` and field tallies,
     the mid-layer stress ratio ``stress_ratio_mid`` and its error)."""
@@ -436,6 +441,14 @@ def summarize(result: dict, samples: int, seconds: float, uniform_load: bool = F
         out["exchange_mean"] = [float(v) for v in ex.mean(axis=0)]
         out["exchange_mean_error"] = [float(v) for v in ex.std(axis=0, ddof=1) / math.sqrt(samples)] \
             if samples > 1 else None
+        # a verdict a user can read: "yes" when the z exchange is within 3 standard errors
+        # of zero and those are below EXCHANGE_KNOWN of the load (the field's rows are then
+        # consistent with the population they carry), "no" beyond 3 standard errors,
+        # "undecided" when the error is too large to tell
+        if samples > 1:
+            z, ze = out["exchange_mean"][1], out["exchange_mean_error"][1]
+            out["field_self_consistent"] = ("no" if abs(z) > 3 * ze else
+                                            "yes" if 3 * ze <= EXCHANGE_KNOWN else "undecided")
     if "bottom_integral" in d:
         st = convergence(d["bottom_integral"], seconds)
         out["bottom_integral"] = st["mean"]

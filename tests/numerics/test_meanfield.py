@@ -50,6 +50,18 @@ def test_ledger_closes_with_the_exchange():
     s = r.summary()
     assert s["ledger_residual"] < 1e-10     # applied = walls + dropped + exchange, per sample
     assert "mean_field_iterations" in s and len(s["mean_field_iterations"]) == 3 * r.data["mf_mu"].shape[0]
+    # the self-consistency verdict: the z exchange within 3 standard errors of zero, and
+    # those errors small enough to tell (below EXCHANGE_KNOWN of the load)
+    from chainsplit.numerics.mc.tallies import EXCHANGE_KNOWN, summarize
+    d = dict(r.data)
+    ez = d["exchange"][:, 1] - d["exchange"][:, 1].mean()
+    for scale in (0.5, 1.5):   # 3 standard errors at half, then 1.5 times EXCHANGE_KNOWN
+        e = ez * scale * EXCHANGE_KNOWN / (3 * ez.std(ddof=1) / math.sqrt(ez.size))
+        se = e.std(ddof=1) / math.sqrt(e.size)
+        within = "yes" if scale < 1 else "undecided"
+        for shift, want in ((0.0, within), (2.9 * se, within), (3.1 * se, "no"), (-3.1 * se, "no")):
+            d["exchange"] = np.column_stack([d["exchange"][:, 0], e + shift])
+            assert summarize(d, 64, 1.0)["field_self_consistent"] == want, (scale, shift)
 
 
 def test_deep_population_reaches_the_derived_fixed_point():
@@ -68,11 +80,27 @@ def test_deep_population_reaches_the_derived_fixed_point():
     ({"medium": {"kind": "mean-field", "mf_cells": [1]}}, "medium.mf_cells"),
     ({"medium": {"kind": "mean-field", "mf_iterations": 0}}, "medium.mf_iterations"),
     ({"medium": {"kind": "frozen", "mf_samples": 10}}, "medium.mf_samples"),
+    ({"medium": {"kind": "mean-field", "mf_damping": 0.95}}, "medium.mf_damping"),
+    ({"medium": {"kind": "mean-field", "mf_damping": True}}, "medium.mf_damping"),
+    ({"medium": {"kind": "frozen", "mf_damping": 0.5}}, "medium.mf_damping"),
     ({"medium": {"kind": "mean-field"}, "tallies": {"network": True}}, "tallies.network"),
 ])
 def test_bad_mean_field_scenes_are_refused_by_name(over, key):
     with pytest.raises(SceneError, match=key.replace(".", r"\.")):
         from_dict(over)
+
+
+def test_damping_keeps_its_share_of_the_last_mu():
+    # one column: a row's final mu is d * (its first measurement) + (1 - d) * (its second),
+    # each measurement as recorded in the field's history
+    from chainsplit.numerics.mc.meanfield import prepare
+    d = 0.4
+    f = prepare(_layer(medium__mf_samples=16, medium__mf_iterations=2, medium__mf_damping=d,
+                       geometry__height=100.0), 8)
+    hist = {(m["iteration"], m["row"]): m["mu_row_mean"] for m in f.history}
+    want = np.array([d * hist[0, r] + (1 - d) * hist[1, r] for r in range(f.nz)])
+    assert np.allclose(f.mu, want, rtol=1e-12, atol=0)
+    assert not np.allclose(f.mu, [hist[1, r] for r in range(f.nz)])
 
 
 def test_capped_chains_are_booked():
