@@ -35,11 +35,15 @@ SLABS = fc_check.SLABS
 DEEP = slice(2 * SLABS // 5, SLABS - 1)   # from 0.4 h to the last slab but one (the bottom lacks upward chains)
 
 
-def mean_field_scene(cutoff: float, mf_samples: int):
-    """The confined layer of ``frozen_confined`` filled with the mean-field medium."""
+def mean_field_scene(cutoff: float, mf_samples: int, damped: bool = False):
+    """The confined layer of ``frozen_confined`` filled with the mean-field medium
+    (``damped``: 6 under-relaxed sweeps, ``medium.mf_damping = 0.5``, for a field that is
+    self-consistent at a tiny cutoff; docs/physics.md section 9)."""
     sc = fc_check.scene(LAW, THETA, H).to_dict()
     sc.pop("name")
     sc["medium"].update({"kind": "mean-field", "mf_samples": mf_samples})
+    if damped:
+        sc["medium"].update({"mf_iterations": 6, "mf_damping": 0.5})
     sc["effects"].update({"cutoff": cutoff})
     for key in ("order", "start_in_disc", "retries"):
         sc["effects"].pop(key)
@@ -80,7 +84,9 @@ def run(ctx: Context) -> list[Check]:
     keep = ~frozen.data["unsettled"].astype(bool)
     fd = {k: v[keep] for k, v in frozen.data.items() if k.startswith("ms_")}
     mf = ctx.runs.run(mean_field_scene(1e-5, mf_samples), n_mf, SEED, workers=2)
-    exact = ctx.runs.run(mean_field_scene(1e-8, mf_samples), n_mf, SEED + 1, workers=2)
+    # at the tiny cutoff the default 3 undamped sweeps leave the field's exchange at
+    # +0.115 +- 0.020 of the load (not self-consistent); damped, it vanishes
+    exact = ctx.runs.run(mean_field_scene(1e-8, mf_samples, damped=True), n_mf, SEED + 1, workers=2)
     rho = mf.scene.medium.defect_density
     lam = mf.scene.mean_free_path
     checks = []
@@ -100,7 +106,8 @@ def run(ctx: Context) -> list[Check]:
         "cutoff removes no chains)",
         f"mu per field row below 0.4 h: {np.array2string(deep_rows, precision=3)}; exchange (force handed on in "
         f"merges minus received, a zero mean means a self-consistent field) {sm['exchange_mean'][1]:+.4f} +- "
-        f"{sm['exchange_mean_error'][1]:.4f}; bottom integral {sm['bottom_integral']:.4f} +- "
+        f"{sm['exchange_mean_error'][1]:.4f} (self-consistent: {sm['field_self_consistent']}; 6 sweeps, damping "
+        f"0.5); bottom integral {sm['bottom_integral']:.4f} +- "
         f"{sm['bottom_integral_error']:.4f}; {n_mf} samples, field from {mf_samples} samples per row measurement",
         derived=f"{mu_star:g} (merging.fixed_point)"))
 
