@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from chainsplit.numerics.mc.scene import from_dict
-from chainsplit.numerics.mc.tallies import ratio_of_means
+from chainsplit.numerics.mc.tallies import EXCHANGE_KNOWN, ratio_of_means
 from chainsplit.numerics.moments import moments
 from chainsplit.theory import merging
 
@@ -35,15 +35,20 @@ SLABS = fc_check.SLABS
 DEEP = slice(2 * SLABS // 5, SLABS - 1)   # from 0.4 h to the last slab but one (the bottom lacks upward chains)
 
 
+#: the under-relaxed field construction (docs/physics.md section 9): its sweeps and damping
+DAMPED = {"mf_iterations": 6, "mf_damping": 0.5}
+DAMPED_SAYS = f"{DAMPED['mf_iterations']} sweeps, damping {DAMPED['mf_damping']:g}"
+
+
 def mean_field_scene(cutoff: float, mf_samples: int, damped: bool = False):
     """The confined layer of ``frozen_confined`` filled with the mean-field medium
-    (``damped``: 6 under-relaxed sweeps, ``medium.mf_damping = 0.5``, for a field that is
-    self-consistent at a tiny cutoff; docs/physics.md section 9)."""
+    (``damped``: the under-relaxed sweeps of ``DAMPED``, for a field that is self-consistent
+    at a tiny cutoff; docs/physics.md section 9)."""
     sc = fc_check.scene(LAW, THETA, H).to_dict()
     sc.pop("name")
     sc["medium"].update({"kind": "mean-field", "mf_samples": mf_samples})
     if damped:
-        sc["medium"].update({"mf_iterations": 6, "mf_damping": 0.5})
+        sc["medium"].update(DAMPED)
     sc["effects"].update({"cutoff": cutoff})
     for key in ("order", "start_in_disc", "retries"):
         sc["effects"].pop(key)
@@ -106,8 +111,8 @@ def run(ctx: Context) -> list[Check]:
         "cutoff removes no chains)",
         f"mu per field row below 0.4 h: {np.array2string(deep_rows, precision=3)}; exchange (force handed on in "
         f"merges minus received, a zero mean means a self-consistent field) {sm['exchange_mean'][1]:+.4f} +- "
-        f"{sm['exchange_mean_error'][1]:.4f} (self-consistent: {sm['field_self_consistent']}; 6 sweeps, damping "
-        f"0.5); bottom integral {sm['bottom_integral']:.4f} +- "
+        f"{sm['exchange_mean_error'][1]:.4f} (self-consistent: {sm['field_self_consistent']}; {DAMPED_SAYS}); "
+        f"bottom integral {sm['bottom_integral']:.4f} +- "
         f"{sm['bottom_integral_error']:.4f}; {n_mf} samples, field from {mf_samples} samples per row measurement",
         derived=f"{mu_star:g} (merging.fixed_point)"))
 
@@ -199,7 +204,7 @@ def run(ctx: Context) -> list[Check]:
 #: the width of the response under a point load in Figure 5's box: the frozen network's
 #: runs are Figure 5's own; the mean field's field is under-relaxed (undamped, its rows
 #: swing between unchecked growth and merging away: docs/physics.md section 9)
-MF_POINT = ("medium.kind=mean-field", "medium.mf_samples=128", "medium.mf_iterations=6", "medium.mf_damping=0.5")
+MF_POINT = ("medium.kind=mean-field", "medium.mf_samples=128") + tuple(f"medium.{k}={v}" for k, v in DAMPED.items())
 WIDTH_HEIGHTS_QUICK = (50, 100)
 
 
@@ -258,7 +263,7 @@ def _widths(ctx: Context, quick: bool) -> Check:
     ax.set_ylabel("rms width of the bottom profile on |x| < 3h (a)")
     ax.legend(fontsize=7)
     stamp(fig, f"Figure 5's box (2w = 2400 a), two chains at +-30 deg, {LAW} {THETA}, f_c = 1e-5; mean field "
-          "128 samples a row measurement, 6 sweeps, damping 0.5")
+          f"128 samples a row measurement, {DAMPED_SAYS}")
     fig.tight_layout()
     save(fig, ctx.out / "merging_theory_width.png")
     return Check(
@@ -266,7 +271,8 @@ def _widths(ctx: Context, quick: bool) -> Check:
         "(the frozen network's width grows like h)", "", sm, sem, "MEASURED",
         "measured: the mean field's slope (this column) against the frozen network's over the same heights, both "
         "with Figure 5's window and fit; heights where the mean field's exchange does not vanish within 3 standard "
-        "errors, or is too uncertain (3 standard errors above 0.2 of the load), are shown but not fitted",
+        f"errors, or is too uncertain (3 standard errors above {EXCHANGE_KNOWN:g} of the load), are shown but not "
+        "fitted",
         f"{fit} Widths: {table}. The mean field's errors are its samples' on one field (a field's own sampling "
         f"error is not in them)" + (f"; not fitted: h = {', '.join(left)}" if left else ""),
         figures=[ctx.out / "merging_theory_width.png"])
