@@ -25,6 +25,7 @@ from chainsplit.numerics.mc.tallies import EXCHANGE_KNOWN, ratio_of_means
 from chainsplit.numerics.moments import moments
 from chainsplit.theory import merging
 
+from . import fig5_width
 from . import frozen_confined as fc_check
 from .common import Check, plt, power_law_fit, save, stamp
 from .simulations import Context
@@ -223,7 +224,6 @@ def _widths(ctx: Context, quick: bool) -> Check:
     """The rms width of the bottom profile against h, frozen network against mean field,
     with their power-law slopes (Figure 5's window and fit) over the heights where the
     mean field is known to be self-consistent (its run's ``field_self_consistent``)."""
-    from . import fig5_width
     hs = WIDTH_HEIGHTS_QUICK if quick else fig5_width.HEIGHTS_FULL
     n_frozen = 8 if quick else 100   # Figure 5's runs, shared
     n_mf = 256

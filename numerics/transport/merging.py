@@ -271,11 +271,10 @@ def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: fl
     split = births[:, 0] / (rho * dz)
     merge = births[:, 1] / (rho * dz)
     mid = 0.5 * (phi_faces[:-1] + phi_faces[1:]).sum(axis=(1, 2)) + 0.5 * (up_faces[:-1] + up_faces[1:]).sum(axis=(1, 2))
-    bottom_f = float(np.sum(bottom * fz))
-    top_f = float(np.sum(up * fz))
+    bottom_f, top_f, dropped_f = forces   # the last pass's, per unit of the load
     return MergeSlab(z=(np.arange(nz) + 0.5) * dz, mu=total / (rho * dz), crossing=mid, sigma_xx=sxx, sigma_zz=szz,
-                     free=1 - split - merge, split=split, merge=merge, bottom_integral=bottom_f / load,
-                     top_force=top_f / load, dropped_force=float(births[:, 2].sum()) / load, passes=passes,
+                     free=1 - split - merge, split=split, merge=merge, bottom_integral=bottom_f,
+                     top_force=top_f, dropped_force=dropped_f, passes=passes,
                      change=change, seconds=time.perf_counter() - t0, history=tuple(history),
                      converged=bool(change <= tol and dforce <= tol_force), force_error=float(dforce))
 
