@@ -7,15 +7,19 @@ from .common import LENGTH_UNIT, Check, decide, elastic, plain_log_ticks, plt, p
 from .simulations import Context
 
 HEIGHTS_QUICK = (50, 100, 200)
-#: h = 800 is left out: at f_c = 1e-5 its samples do not settle (12 of 12 at a cap of 3e6
-#: updates, one still unsettled at 1e7), and at 1e-4 they cost ~14 s each
 HEIGHTS_FULL = (50, 100, 200, 400)
+#: the deepest point of the full run, with its own sample count and work cap: its samples
+#: take 3-5 million node updates to settle first in, first out (12 of 12 settled under a
+#: cap of 8 million, about 9 s a sample on one core), more than the scene's default cap
+DEEP_FULL = (800, 24, ("effects.max_events=8000000",))
 
 
 def widths(ctx: Context):
     """(h, rms width, bootstrap error, RunResult) for each h."""
-    hs, n = (HEIGHTS_QUICK, 8) if ctx.quick else (HEIGHTS_FULL, 100)
-    return widths_of(ctx, hs, n)
+    if ctx.quick:
+        return widths_of(ctx, HEIGHTS_QUICK, 8)
+    h, n, over = DEEP_FULL
+    return widths_of(ctx, HEIGHTS_FULL, 100) + widths_of(ctx, (h,), n, over)
 
 
 def widths_of(ctx: Context, heights, samples: int, overrides: tuple = ()):
@@ -84,6 +88,9 @@ def run(ctx: Context) -> list[Check]:
     win, dx, gn, ge, gg, norm = _shapes(per, x, h)
     gerr = per[:, win].std(axis=0, ddof=1) / np.sqrt(per.shape[0]) / norm
     n = r.samples
+    # samples (and unsettled ones) per depth: the deepest point of the full run has fewer
+    per_h = ", ".join(f"{rw[3].samples} at h = {rw[0]:g}" + (f" ({u} unsettled)" if (u := rw[3].summary().get("unsettled", 0))
+                                                             else "") for rw in rows)
     p = plt()
     fig, (a1, a2) = p.subplots(1, 2, figsize=(11, 4.6))
     a1.errorbar(hs, ws, es, fmt="ko", label="simulation (bootstrap errors)")
@@ -112,7 +119,7 @@ def run(ctx: Context) -> list[Check]:
     a2.set_title(f"shape at h = {h:g} {LENGTH_UNIT}", fontsize=10)
     fig.suptitle("Figure 5: width of the response against depth, and its shape at the largest depth")
     stamp(fig, f"frozen medium with merging, independent-angles law, theta_M = 30deg, rho_d = 0.028 / a^2, "
-          f"box 2w = 2400 {LENGTH_UNIT}, cutoff 1e-5; {n} samples per depth; lengths in units of the defect "
+          f"box 2w = 2400 {LENGTH_UNIT}, cutoff 1e-5; samples: {per_h}; lengths in units of the defect "
           f"radius a")
     fig.tight_layout()
     path = out / "fig5_width.png"
@@ -123,7 +130,7 @@ def run(ctx: Context) -> list[Check]:
               float(slope), slope_err, verdict(abs(slope - 1) < 3 * slope_err + 0.05),
               "/slope - 1/ < 3 standard errors + 0.05 (the finite window)",
               f"weighted log-log fit of the rms width on |x| < 3h over h = {', '.join(f'{v:g}' for v in hs)} "
-              f"({n} samples each), bootstrap errors", figures=[path],
+              f"(samples: {per_h}), bootstrap errors", figures=[path],
               finding=f"over h = {hs[0]:g} to {hs[-1]:g} the width grows as h^{slope:.3f} +- {slope_err:.3f}: faster "
               f"than h by {(slope - 1) / slope_err:.0f} standard errors, beyond the 0.05 allowed for the finite window "
               "(the law the paper states holds to within 10 % in the exponent)" if abs(slope - 1) >= 3 * slope_err + 0.05

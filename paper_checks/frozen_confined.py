@@ -35,8 +35,16 @@ from .simulations import Context
 
 #: (law, theta_M, h, samples); the quick run reads the paper's rule at 30 deg only
 CASES_QUICK = (("independent-angles", "30deg", 400.0, 24),)
-CASES_FULL = (("independent-angles", "30deg", 400.0, 200), ("symmetric-uniform-angle", "30deg", 400.0, 200))
+CASES_FULL = (("independent-angles", "30deg", 400.0, 200), ("symmetric-uniform-angle", "30deg", 400.0, 200),
+              ("independent-angles", "30deg", 800.0, 48), ("independent-angles", "45deg", 100.0, 48))
+#: work cap per sample by (theta_M, h), default 2 million node updates: at h = 800 (45 lambda)
+#: the first-in-first-out settle needs more (23 of 24 samples settled under 4 million); at
+#: 45 deg and h = 100 the samples that settled took under 30 000 (4 measured), so a smaller
+#: cap saves the time of those that do not
+CAPS = {("30deg", 800.0): 4_000_000, ("45deg", 100.0): 400_000}
 #: where the paper's procedure does not settle: a few samples with a small work cap, to count
+#: (measured beyond it: at 45 deg 4 of 4 samples at h = 200 still do not settle under 10
+#: million updates, while h = 100 settles; at 60 deg 3 of 4 do not at h = 50)
 UNSETTLED_FULL = (("independent-angles", "45deg", 200.0, 6), ("independent-angles", "60deg", 200.0, 6))
 SLABS = 20
 WINDOWS = ((0.2, 0.4), (0.4, 0.6), (0.6, 0.8))
@@ -124,7 +132,7 @@ def run(ctx: Context) -> list[Check]:
     fig, ax = p.subplots(figsize=(7, 4.5))
     checks = []
     for k, (law, theta, h, n) in enumerate(cases):
-        sc = scene(law, theta, h)
+        sc = scene(law, theta, h, CAPS.get((theta, h), 2_000_000))
         lam = sc.mean_free_path
         r = ctx.runs.run(sc, n, SEED + k, workers=2)
         sm = r.summary()
@@ -139,7 +147,7 @@ def run(ctx: Context) -> list[Check]:
                      for i in range(3) for j in range(i + 1, 3))
         plateau = spread < 3
         line = ax.errorbar(z / lam, ratio, err, fmt="o", ms=3,
-                           label=f"frozen, {law}, {theta}: {n} samples ({sm.get('unsettled', 0)} unsettled)")
+                           label=f"frozen, {law}, {theta}, h = {h:g}: {n} samples ({sm.get('unsettled', 0)} unsettled)")
         try:
             ex = transport(annealed_scene(law, theta, h))
             ex_txt = (f"exact linear transport (the annealed medium) at the same depth: mid-layer "
@@ -151,8 +159,10 @@ def run(ctx: Context) -> list[Check]:
             ex_txt = f"the annealed medium is supercritical at this depth ({e})"
         ax.axhline(nu, color=line[0].get_color(), ls="--", lw=0.8, label=f"derived nu = {nu:.3f}")
         where = ", ".join(f"{lo:.1f}-{hi:.1f} h: {m:.4f} +- {e:.4f}" for (lo, hi), (m, e) in zip(WINDOWS, win))
+        deep = abs(win[1, 0] - win[2, 0]) / math.hypot(win[1, 1], win[2, 1])
         found = (f"a plateau at {win[1, 0]:.4f} +- {win[1, 1]:.4f}" if plateau else
-                 f"no plateau: the ratio still changes with depth (windows differ by {spread:.1f} standard errors)")
+                 f"no plateau: the ratio still changes with depth (windows differ by {spread:.1f} standard errors; "
+                 f"the two deeper ones by {deep:.1f})")
         checks.append(Check(
             f"frozen network, confined layer: sigma_xx/sigma_zz against nu ({law}, {theta}, h={h:g})",
             "large-scale pseudo-elastic behaviour with the Poisson ratio nu(theta_M), on the paper's own model "
@@ -162,7 +172,7 @@ def run(ctx: Context) -> list[Check]:
             "against nu is a measured deviation",
             f"{found}; windows {where}; mid-layer minus nu {mid.mean - nu:+.4f} ({(mid.mean - nu) / nu:+.0%}); "
             f"{ex_txt}. Periodic 2w = 500, uniform load (a comb 4 apart), h = {h:g} = {h / lam:.1f} lambda, "
-            f"cutoff 1e-5, FIFO settle, {n} samples (seed {SEED + k}), {sm.get('unsettled', 0)} unsettled "
+            f"cutoff 1e-5, FIFO settle (work cap {sc.effects.max_events:,} updates), {n} samples (seed {SEED + k}), {sm.get('unsettled', 0)} unsettled "
             f"(left out of every ratio: their state is not a network), bottom integral {sm['bottom_integral']:.4f}",
             derived=f"{nu:.4f} (derived nu = confined ratio in 2-D)"))
         checks.append(merging_row(r, law, theta, h, n))

@@ -35,6 +35,21 @@ confirmed, stops early in the very state the work cap would have reached (the sa
 network, bit for bit; ``cycle_period`` records the period), or, with ``effects.cycles =
 "resolve"``, in the cycle's state with the fewest queued defects, without retries
 (``resolved``; still ``unsettled``: that state is not a consistent network).
+
+Locks (``effects.lock_after = L``, off by default).  A stated rule that ends samples the
+paper's procedure does not: a defect updated L times keeps, from then on, the type it
+has (merge if it has two or more inputs, else split); a locked merge sends on the
+resultant of whatever reaches it (one input passes unsplit), a locked split splits each
+input on its own.  Force is conserved at every defect, so the ledger closes.  As long as no
+defect reaches L updates nothing changes: where the paper's procedure settles with fewer
+than L updates per defect, the network is the same, bit for bit.  Locks do not provably
+end the procedure, so a defect updated REMOVE_AFTER * L times is removed from the medium
+(its inputs are cast again through it): every defect is then updated at most
+REMOVE_AFTER * L times, and the procedure ends.  Each sample records the locked defects that
+break the paper's rule in the end (``locked``) and the removed ones (``removed``); such a
+sample is a network of the lock rule, not of the paper's, and is not ``unsettled``.  What
+locks cost where they act (up to a quarter of a sample's defects break the paper's rule,
+and at 45 deg most defects are removed) is measured in docs/physics.md, section 6.
 """
 from __future__ import annotations
 
@@ -56,14 +71,16 @@ __all__ = ["CHAIN_COLUMNS", "DROPPED", "Network", "UNIT", "simulate_chunk"]
 UNIT = 1  # samples per random stream: each sample has its own (see run.py)
 
 # outcome of a settle
-SETTLED, UNSETTLED, FULL, CYCLE = 0, 1, 2, 3
+SETTLED, UNSETTLED, FULL, CYCLE, LOCKED, PRUNED = 0, 1, 2, 3, 4, 5
+#: with ``effects.lock_after = L``, a defect updated REMOVE_AFTER * L times is removed
+REMOVE_AFTER = 20
 # a chain's target: a defect index >= 0, a wall (-1 - wall index), or dropped by the cutoff
 DROPPED = -10
 # columns of the chain arrays: integer ``ci`` and float ``cf``
 ORIGIN, TARGET, PARENT = range(3)
 F, NX, NZ, X0, Z0, X1, Z1 = range(7)
 # the scalar state of a settle (an int64 array, so that the helpers can update it)
-N_CHAINS, Q_HEAD, Q_LEN, STAMP, OVERFLOW, BY_DEPTH, START_IGNORE, H_CHAINS, H_RANK, TRACK = range(10)
+N_CHAINS, Q_HEAD, Q_LEN, STAMP, OVERFLOW, BY_DEPTH, START_IGNORE, H_CHAINS, H_RANK, TRACK, REMOVALS = range(11)
 
 #: columns of :meth:`Network.chains` (and of the ``network_chains`` tally)
 CHAIN_COLUMNS = ("origin", "target", "force", "nx", "nz", "x0", "z0", "x1", "z1")
@@ -106,6 +123,15 @@ class Net(NamedTuple):
     st: np.ndarray
 
 
+class Locks(NamedTuple):
+    """Per defect, the lock rule's state (kept apart from :class:`Net`: carried in the Net
+    tuple, these arrays made every settle about 5 % slower, locks on or off)."""
+
+    updates: np.ndarray  # number of updates so far (counted with lock_after only)
+    locked: np.ndarray   # the type once locked: 0 not locked, 1 split, 2 merge
+    removed: np.ndarray  # taken out of the medium (the backstop of the lock)
+
+
 class Network:
     """The Psi-Y network of one sample; ``settle()`` runs the update procedure.
 
@@ -146,15 +172,21 @@ class Network:
                            self.scene.effects.start_in_disc == "ignore")
             # the cycle search starts at a quarter of the cap, so that samples that settle
             # (Figure 4: 99 % within 100 000 updates of a 500 000 cap) do not pay for it
-            cap = self.scene.effects.max_events
-            status, events, period = _settle(self.medium, net, self.source, self.fc, self.merging, cap, seed,
-                                             self.scene.effects.cycles == "resolve", cap // 4)
+            cap, budget = self.scene.effects.max_events, self.scene.effects.lock_after
+            # with locks the state includes the update counts, which the fingerprint
+            # leaves out: no cycle search (the locks end the procedure instead)
+            search_from = cap // 4 if budget == 0 else cap + 1
+            locks = Locks(np.zeros(self.m, np.int64), np.zeros(self.m, np.int8), np.zeros(self.m, np.bool_))
+            status, events, period = _settle(self.medium, net, locks, self.source, self.fc, self.merging, cap, seed,
+                                             self.scene.effects.cycles == "resolve", search_from, budget)
             if status != FULL:
                 break
             self._capacity *= 2  # the run is deterministic, so a rerun with room is the same run
-        self._state = net
-        # how it ended (SETTLED, UNSETTLED or CYCLE) and the exact cycle's period (0: none found)
+        self._state, self._locks = net, locks
+        # how it ended (SETTLED, UNSETTLED, CYCLE, LOCKED or PRUNED) and the exact
+        # cycle's period (0: none found)
         self.status, self.period = int(status), int(period)
+        self.violations, self.removed = _violations(net.n_in, locks.locked), int(locks.removed.sum())
         return status == SETTLED, int(events)
 
     def chains(self) -> np.ndarray:
@@ -169,7 +201,7 @@ class Network:
 
 
 def _new_net(m: int, capacity: int, depth: np.ndarray, by_depth: bool, start_ignore: bool) -> Net:
-    st = np.zeros(10, np.int64)
+    st = np.zeros(11, np.int64)
     st[BY_DEPTH], st[START_IGNORE] = by_depth, start_ignore
     return Net(ci=np.empty((capacity, 3), np.int64), cf=np.empty((capacity, 7)),
                alive=np.zeros(capacity, np.bool_), in_next=np.empty(capacity, np.int64),
@@ -181,10 +213,12 @@ def _new_net(m: int, capacity: int, depth: np.ndarray, by_depth: bool, start_ign
 
 
 @kernel
-def _settle(med, net, source, fc, merging, cap, seed, resolve, search_from):  # pragma: no cover - compiled
+def _settle(med, net, locks, source, fc, merging, cap, seed, resolve, search_from, budget):  # pragma: no cover - compiled
     """The update procedure of the module docstring, from an empty network ``net``.
     Returns (status, node updates, cycle period); status FULL means the chain arrays were
-    too small.  In a deterministic order (``seed < 0``) the procedure is a map of the
+    too small.  With ``budget > 0`` the locks of the module docstring apply (status LOCKED
+    when the queue empties with a locked defect that breaks the paper's rule, PRUNED when
+    a defect was removed).  In a deterministic order (``seed < 0``) the procedure is a map of the
     network's state, so a state that recurs recurs forever.  From update ``search_from`` on
     the state's fingerprint is watched (Brent's cycle search); once a period is confirmed
     (the state recurs twice more) the run stops in the state the work cap would have
@@ -196,7 +230,8 @@ def _settle(med, net, source, fc, merging, cap, seed, resolve, search_from):  # 
     if seed >= 0:
         np.random.seed(seed)
     for s in range(source.shape[0]):
-        _emit(med, net, src, source[s, 3], source[s, 4], source[s, 0], source[s, 1], source[s, 2], -1, fc, merging)
+        _emit(med, net, locks.removed, src, source[s, 3], source[s, 4], source[s, 0], source[s, 1], source[s, 2], -1,
+              fc, merging)
     events = 0
     # Brent's search for an exact cycle of the state (deterministic orders only): the
     # fingerprint at ``saved`` (``lam`` updates ago) against the present one; a candidate
@@ -251,6 +286,16 @@ def _settle(med, net, source, fc, merging, cap, seed, resolve, search_from):  # 
         events += 1
         if events > stop:
             return UNSETTLED, cap + 1, period
+        if budget > 0:
+            if st[REMOVALS] and locks.removed[d]:
+                continue
+            if locks.updates[d] >= REMOVE_AFTER * budget:
+                _remove(med, net, locks, d, fc, merging)
+                continue
+            if locks.updates[d] >= budget and locks.locked[d] == 0:
+                # the type it has now (a defect with no input yet locks as a split)
+                locks.locked[d] = 2 if net.n_in[d] >= 2 else 1
+            locks.updates[d] += 1
         # the outputs to delete: all of them when merging (the output depends on every
         # input); without merging only the children of chains that have left
         st[STAMP] += 1
@@ -284,14 +329,17 @@ def _settle(med, net, source, fc, merging, cap, seed, resolve, search_from):  # 
         if st[TRACK]:
             st[H_RANK] += _mix((m + 1) * (r + 1) + d) - _mix((m + 1) * net.rank[d] + d)
         net.rank[d] = r + 1
-        if not merging or net.n_in[d] == 1:
+        lk = locks.locked[d] if budget > 0 else 0
+        if (not merging or net.n_in[d] == 1 or lk == 1) and lk != 2:
             c = net.in_head[d]
             while c >= 0:
                 if merging or net.mark[c] != -stamp:
                     f = net.cf[c, F]
                     ax, ay, az, bx, by, bz = child_dirs(net.cf[c, NX], 0.0, net.cf[c, NZ], med.split, d, True)
-                    _emit(med, net, d, med.px[d], med.pz[d], f * med.split[W1, d], ax, az, c, fc, merging)
-                    _emit(med, net, d, med.px[d], med.pz[d], f * med.split[W2, d], bx, bz, c, fc, merging)
+                    _emit(med, net, locks.removed, d, med.px[d], med.pz[d], f * med.split[W1, d], ax, az, c, fc,
+                          merging)
+                    _emit(med, net, locks.removed, d, med.px[d], med.pz[d], f * med.split[W2, d], bx, bz, c, fc,
+                          merging)
                 c = net.in_next[c]
         else:
             rx, rz = 0.0, 0.0
@@ -302,17 +350,35 @@ def _settle(med, net, source, fc, merging, cap, seed, resolve, search_from):  # 
                 c = net.in_next[c]
             f = math.hypot(rx, rz)
             if f > 0:
-                _emit(med, net, d, med.px[d], med.pz[d], f, rx / f, rz / f, -1, fc, merging)
+                _emit(med, net, locks.removed, d, med.px[d], med.pz[d], f, rx / f, rz / f, -1, fc, merging)
     if st[OVERFLOW]:
         return FULL, events, period
+    if budget > 0:
+        if st[REMOVALS] > 0:
+            return PRUNED, events, period
+        if _violations(net.n_in, locks.locked) > 0:
+            return LOCKED, events, period
     return SETTLED, events, period
+
+
+@kernel
+def _violations(n_in, locked):  # pragma: no cover - compiled
+    """Locked defects whose output breaks the paper's rule in the present state: locked as
+    a merge with one input (it passes it on unsplit), or as a split with two or more (it
+    splits each instead of merging them)."""
+    n = 0
+    for d in range(locked.shape[0]):
+        lk, k = locked[d], n_in[d]
+        if (lk == 2 and k == 1) or (lk == 1 and k >= 2):
+            n += 1
+    return n
 
 
 # The per-chain helpers (_emit, _delete, _is_ancestor, and the ray cast) are inlined: a call
 # passes the Net and Medium tuples as some 250 scalars, and inlining them took a settled
 # Figure 4 sample (h = 400) from 45 ms to 34 ms with identical networks.
 @kernel(inline="always")
-def _emit(med, net, origin, ox, oz, f, nx_, nz_, parent, fc, merging):  # pragma: no cover - compiled
+def _emit(med, net, removed, origin, ox, oz, f, nx_, nz_, parent, fc, merging):  # pragma: no cover - compiled
     """Cast a chain from ``origin``; it stops at the first defect that is not one of its
     ancestors (no cycles), at a wall, or at once if below the cutoff."""
     st = net.st
@@ -341,6 +407,9 @@ def _emit(med, net, origin, ox, oz, f, nx_, nz_, parent, fc, merging):  # pragma
         j, te, tw, wall = ray_cast(med, ox, oz, nx_, nz_, tmin, origin)
         if j < 0:
             break
+        if st[REMOVALS] and removed[j]:
+            tmin = te   # a removed defect is not there
+            continue
         if merging:
             # a merged node's output depends on all its inputs: ancestry is through nodes
             if not _is_ancestor(net, j, origin, m):
@@ -374,6 +443,29 @@ def _emit(med, net, origin, ox, oz, f, nx_, nz_, parent, fc, merging):  # pragma
         cf[cid, X1], cf[cid, Z1] = ox + tw * nx_, oz + tw * nz_
     if st[TRACK]:
         st[H_CHAINS] += _chain_hash(net, cid)
+
+
+@kernel   # not inlined: it runs rarely, and inlined it made every settle about 5 % slower
+def _remove(med, net, locks, d, fc, merging):  # pragma: no cover - compiled
+    """Take defect d out of the medium: its outputs are deleted and every chain that ends
+    at it is cast again from its own origin, now passing through d.  Force is conserved:
+    the network stays a network of the remaining defects."""
+    locks.removed[d] = True
+    net.st[REMOVALS] += 1
+    c = net.out_head[d]
+    while c >= 0:
+        if net.alive[c]:
+            _delete(net, c)
+        c = net.out_next[c]
+    net.out_head[d] = -1
+    c = net.in_head[d]
+    while c >= 0:
+        nxt = net.in_next[c]
+        origin, parent = net.ci[c, ORIGIN], net.ci[c, PARENT]
+        ox, oz, f, nx_, nz_ = net.cf[c, X0], net.cf[c, Z0], net.cf[c, F], net.cf[c, NX], net.cf[c, NZ]
+        _delete(net, c)
+        _emit(med, net, locks.removed, origin, ox, oz, f, nx_, nz_, parent, fc, merging)
+        c = nxt
 
 
 @kernel
@@ -553,6 +645,8 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
     retried = np.zeros(n_samples, np.int64)
     period = np.zeros(n_samples, np.int64)
     resolved = np.zeros(n_samples, bool)
+    locked = np.zeros(n_samples, np.int64)
+    removed = np.zeros(n_samples, np.int64)
     differs = np.zeros(n_samples, bool)
     delta_bottom = np.zeros(n_samples)
     delta_integral = np.zeros(n_samples)
@@ -570,7 +664,9 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
         while not ok and not resolved[k] and tries < scene.effects.retries:
             tries += 1
             ok, events = net.settle(np.random.default_rng(rng.integers(2 ** 63)))
-        unsettled[k], retried[k] = not ok, tries
+        # a network of the lock rule is consistent (its ledger closes): not unsettled
+        unsettled[k], retried[k] = not ok and net.status not in (LOCKED, PRUNED), tries
+        locked[k], removed[k] = net.violations, net.removed
         ch = net.chains()
         _score(tally, k, ch, net.src, box)
         if tally.fields_on:
@@ -598,6 +694,8 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
     out = tally.result()
     out["unsettled"], out["retried"] = unsettled, retried
     out["cycle_period"], out["resolved"] = period, resolved
+    if scene.effects.lock_after:
+        out["locked"], out["removed"] = locked, removed
     if tally.fields_on:
         # every sample's sigma_xx and sigma_zz per depth row (summed across), so that
         # ratios can be formed from the settled samples alone: (n, 2, nz)

@@ -79,6 +79,7 @@ class Effects:
     order: str = "fifo"           # frozen: processing order of the settle, 'fifo' or 'depth'
     cycles: str = "retry"         # frozen: a settle found in an exact cycle is 'retry'd or 'resolve'd
     start_in_disc: str = "hit"    # frozen: a source chain starting inside a disc 'hit's it or 'ignore's it
+    lock_after: int = 0           # frozen: updates after which a defect's type is locked (0: never)
 
 
 @dataclass
@@ -259,6 +260,12 @@ def validate(s: Scene) -> None:
     if e.cycles not in ("retry", "resolve"):
         _fail("effects.cycles", e.cycles, "'retry' (reorder it as a sample that does not settle) or 'resolve' "
               "(end in the cycle's state with the fewest queued defects)")
+    if not isinstance(e.lock_after, int) or isinstance(e.lock_after, bool) or not 0 <= e.lock_after <= 100_000:
+        _fail("effects.lock_after", e.lock_after, "an integer in [0, 100000] (0: no locks, the paper's procedure)")
+    if e.lock_after and not e.merging and m.kind == "frozen":
+        _fail("effects.lock_after", e.lock_after, "0 without merging (a network without merging always settles)")
+    if e.lock_after and e.cycles == "resolve":
+        _fail("effects.lock_after", e.lock_after, "0 with effects.cycles = 'resolve' (locks replace the cycle search)")
     if not isinstance(e.retries, int) or e.retries < 0:
         _fail("effects.retries", e.retries, "an integer >= 0")
     if not isinstance(t.bottom_bins, int) or not 1 <= t.bottom_bins <= 100_000:
@@ -268,7 +275,7 @@ def validate(s: Scene) -> None:
         _fail("tallies.field_cells", t.field_cells, "[nx, nz], integers in [1, 2000]")
     if m.kind != "frozen":   # keys that only a frozen network reads: refused, not ignored
         for key, value, default in (("effects.order", e.order, "fifo"), ("effects.start_in_disc", e.start_in_disc, "hit"),
-                                    ("effects.cycles", e.cycles, "retry"),
+                                    ("effects.cycles", e.cycles, "retry"), ("effects.lock_after", e.lock_after, 0),
                                     ("medium.discs", m.discs, "straddle")):
             if value != default:
                 _fail(key, value, f"only for a frozen medium (this one is {m.kind}: leave it at {default!r})")

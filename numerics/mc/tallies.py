@@ -457,6 +457,10 @@ def summarize(result: dict, samples: int, seconds: float, uniform_load: bool = F
     for key in ("unsettled", "order_differs", "retried", "resolved"):
         if key in d:
             out[key] = int(np.sum(d[key]))
+    if "locked" in d:   # frozen samples ended by locks: how many, and how far from the paper's rule
+        for key in ("locked", "removed"):
+            out[f"{key}_samples"] = int(np.sum(d[key] > 0))
+            out[f"{key}_defects_mean"] = float(np.mean(d[key]))
     if "cycle_period" in d:   # frozen samples whose first settle was found in an exact cycle
         out["cycled"] = int(np.sum(d["cycle_period"] > 0))
     if "mid_sigma" in d and uniform_load:

@@ -392,8 +392,10 @@ def _cycling_fig4_sample():
 
 def _raw_settle(frozen, net, cap, resolve=False, search_from=None):
     nt = frozen._new_net(net.m, 2 * cap + net.source.shape[0] + 1, net.medium.pz, False, False)
-    status, events, period = frozen._settle(net.medium, nt, net.source, net.fc, True, cap, -1, resolve,
-                                            cap + 1 if search_from is None else search_from)
+    m = net.m
+    locks = frozen.Locks(np.zeros(m, np.int64), np.zeros(m, np.int8), np.zeros(m, np.bool_))
+    status, events, period = frozen._settle(net.medium, nt, locks, net.source, net.fc, True, cap, -1, resolve,
+                                            cap + 1 if search_from is None else search_from, 0)
     return status, events, period, nt
 
 
