@@ -1,6 +1,8 @@
 """Figure 5: width against h (2w = 2400) and the shape at large h against G_e and a Gaussian."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .common import LENGTH_UNIT, Check, decide, elastic, plain_log_ticks, plt, power_law_fit, profile_width, save, stamp, verdict
@@ -10,29 +12,29 @@ HEIGHTS_QUICK = (50, 100, 200)
 HEIGHTS_FULL = (50, 100, 200, 400)
 #: the deepest point of the full run, with its own sample count and work cap: its samples
 #: take 3-5 million node updates to settle first in, first out (12 of 12 settled under a
-#: cap of 8 million, about 9 s a sample on one core), more than the scene's default cap
+#: cap of 8 million, about 9 s a sample on one core), more than the scene's default cap.
+#: The box (half width 1200) is only 1.5 h wide there, so the window |x| <= 3h of the fit
+#: would be cut by the walls: h = 800 is read against h = 400 on the window |x| <= 1.5 h
 DEEP_FULL = (800, 24, ("effects.max_events=8000000",))
+DEEP_WINDOW = 1.5
 
 
 def widths(ctx: Context):
-    """(h, rms width, bootstrap error, RunResult) for each h."""
-    if ctx.quick:
-        return widths_of(ctx, HEIGHTS_QUICK, 8)
-    h, n, over = DEEP_FULL
-    return widths_of(ctx, HEIGHTS_FULL, 100) + widths_of(ctx, (h,), n, over)
+    """(h, rms width, bootstrap error, RunResult) for each h of the fit."""
+    return widths_of(ctx, HEIGHTS_QUICK, 8) if ctx.quick else widths_of(ctx, HEIGHTS_FULL, 100)
 
 
-def widths_of(ctx: Context, heights, samples: int, overrides: tuple = ()):
+def widths_of(ctx: Context, heights, samples: int, overrides: tuple = (), window: float = 3.0):
     """Figure 5's box at each h of ``heights`` (``samples`` samples, scene ``overrides``):
-    (h, rms width of the mean bottom profile on ``|x| <= 3h``, its bootstrap error over the
-    samples, RunResult) for each h."""
+    (h, rms width of the mean bottom profile on ``|x| <= window h``, its bootstrap error over
+    the samples, RunResult) for each h."""
     rng = np.random.default_rng(5)
     rows = []
     for h in heights:
         r = ctx.runs.shipped("fig5", samples, (f"geometry.height={h}",) + tuple(overrides))
         x = r.profile()["x"]
         per = r.bottom_samples()
-        win = np.abs(x) <= 3 * h  # window: the far tails hold few, noisy chains
+        win = np.abs(x) <= window * h  # window: the far tails hold few, noisy chains
         wfun = lambda rows_: profile_width(x[win], rows_.mean(axis=0)[win])  # noqa: E731
         boot = [wfun(per[rng.integers(0, per.shape[0], per.shape[0])]) for _ in range(200)]
         rows.append((h, wfun(per), float(np.std(boot)), r))
@@ -88,12 +90,34 @@ def run(ctx: Context) -> list[Check]:
     win, dx, gn, ge, gg, norm = _shapes(per, x, h)
     gerr = per[:, win].std(axis=0, ddof=1) / np.sqrt(per.shape[0]) / norm
     n = r.samples
+    deep = []
+    if not ctx.quick:
+        # h = 800 against h = 400 on the window the box allows at 800 (independent runs:
+        # the errors of the two widths add in quadrature)
+        h_deep, n_deep, over = DEEP_FULL
+        deep = (widths_of(ctx, tuple(int(v) for v in hs), 100, window=DEEP_WINDOW)
+                + widths_of(ctx, (h_deep,), n_deep, over, window=DEEP_WINDOW))
     # samples (and unsettled ones) per depth: the deepest point of the full run has fewer
-    per_h = ", ".join(f"{rw[3].samples} at h = {rw[0]:g}" + (f" ({u} unsettled)" if (u := rw[3].summary().get("unsettled", 0))
-                                                             else "") for rw in rows)
+    def counts(rws):
+        return ", ".join(f"{rw[3].samples} at h = {rw[0]:g}" + (f" ({u} unsettled)" if (u := rw[3].summary().get(
+            "unsettled", 0)) else "") for rw in rws)
+    per_h, per_fit = counts(rows + deep[-1:]), counts(rows)
     p = plt()
     fig, (a1, a2) = p.subplots(1, 2, figsize=(11, 4.6))
     a1.errorbar(hs, ws, es, fmt="ko", label="simulation (bootstrap errors)")
+    if deep:
+        dh = np.array([rw[0] for rw in deep], float)
+        dw, de = np.array([rw[1] for rw in deep]), np.array([rw[2] for rw in deep])
+        d_slope, d_err, d_icpt = power_law_fit(dh, dw, de)
+        # the local slopes between neighbouring depths (independent runs: the relative
+        # errors add in quadrature)
+        local = [(dh[i], dh[i + 1], math.log(dw[i + 1] / dw[i]) / math.log(dh[i + 1] / dh[i]),
+                  math.hypot(de[i] / dw[i], de[i + 1] / dw[i + 1]) / math.log(dh[i + 1] / dh[i]))
+                 for i in range(dh.size - 1)]
+        a1.errorbar(dh, dw, de, fmt="s", mfc="none", color="C2",
+                    label=f"on |x| < {DEEP_WINDOW:g} h (the box at h = {dh[-1]:g})")
+        a1.plot(dh, np.exp(d_icpt) * dh ** d_slope, "--", color="C2",
+                label=f"fit over h = {dh[0]:g} to {dh[-1]:g}: slope {d_slope:.3f} +- {d_err:.3f}")
     a1.plot(hs, np.exp(icpt) * hs ** slope, "-", label=f"fit over h = {hs[0]:g} to {hs[-1]:g}: "
             f"slope {slope:.3f} +- {slope_err:.3f}")
     guide = np.array([hs[0] / 1.3, hs[-1] * 1.3])
@@ -104,7 +128,7 @@ def run(ctx: Context) -> list[Check]:
     a1.set_yscale("log")
     plain_log_ticks(a1)
     a1.set_xlabel(f"depth h / {LENGTH_UNIT}")
-    a1.set_ylabel(f"rms width on |x| < 3h, / {LENGTH_UNIT}")
+    a1.set_ylabel(f"rms width on |x| < 3h (squares: |x| < {DEEP_WINDOW:g} h), / {LENGTH_UNIT}")
     a1.legend(fontsize=8, loc="upper left")
     a1.set_title("width against depth (shaded: fit range)", fontsize=10)
     a2.fill_between(x[win] / h, (gn - gerr) * h, (gn + gerr) * h, color="0.75", step="mid",
@@ -125,15 +149,32 @@ def run(ctx: Context) -> list[Check]:
     path = out / "fig5_width.png"
     save(fig, path)
     margin = d_ga - d_el
+    more = []
+    if deep:
+        loc = ", ".join(f"{a:g}-{b:g}: {v:.3f} +- {e:.3f}" for a, b, v, e in local)
+        more = [Check(
+            f"Figure 5 width ~ h on |x| < {DEEP_WINDOW:g} h, h = {dh[0]:g} to {dh[-1]:g}",
+            "the width of the response grows like h", "slope 1",
+            d_slope, d_err, verdict(abs(d_slope - 1) < 3 * d_err + 0.05),
+            "/slope - 1/ < 3 standard errors + 0.05 (the finite window), as for the fit on |x| < 3h",
+            f"weighted log-log fit of the rms width on |x| < {DEEP_WINDOW:g} h (the widest window the box allows at "
+            f"h = {dh[-1]:g}) over h = {', '.join(f'{v:g}' for v in dh)} (samples: {counts(deep)}; work cap 8 million "
+            f"updates at h = {dh[-1]:g}); widths {', '.join(f'{w:.1f} +- {e:.1f}' for w, e in zip(dw, de))}; local "
+            f"slopes {loc}", figures=[path],
+            finding=f"on |x| < {DEEP_WINDOW:g} h the width grows as h^{d_slope:.3f} +- {d_err:.3f}"
+            if abs(d_slope - 1) >= 3 * d_err + 0.05 else "")]
     return [
         Check("Figure 5 width ~ h", "the width of the response grows like h", "slope 1",
               float(slope), slope_err, verdict(abs(slope - 1) < 3 * slope_err + 0.05),
               "/slope - 1/ < 3 standard errors + 0.05 (the finite window)",
               f"weighted log-log fit of the rms width on |x| < 3h over h = {', '.join(f'{v:g}' for v in hs)} "
-              f"(samples: {per_h}), bootstrap errors", figures=[path],
+              f"(samples: {per_fit}), bootstrap errors", figures=[path],
               finding=f"over h = {hs[0]:g} to {hs[-1]:g} the width grows as h^{slope:.3f} +- {slope_err:.3f}: faster "
               f"than h by {(slope - 1) / slope_err:.0f} standard errors, beyond the 0.05 allowed for the finite window "
-              "(the law the paper states holds to within 10 % in the exponent)" if abs(slope - 1) >= 3 * slope_err + 0.05
+              "(the law the paper states holds to within 10 % in the exponent)"
+              + (f"; on |x| < {DEEP_WINDOW:g} h the slope over h = {dh[0]:g} to {dh[-1]:g} is {d_slope:.3f} +- "
+                 f"{d_err:.3f} (next check): the excess is in the tails between 1.5 h and 3 h, which at h = 400 reach the side walls" if deep else "")
+              if abs(slope - 1) >= 3 * slope_err + 0.05
               else ""),
         Check("Figure 5 shape: elastic, not Gaussian", "the large-h shape is close to G_e, not Gaussian",
               "closer to G_e", margin, e_diff, decide(margin, e_diff),
@@ -141,4 +182,4 @@ def run(ctx: Context) -> list[Check]:
               f"at h = {h:g}: L1 to G_e {d_el:.3f} +- {e_el:.3f}, to the Gaussian of the same width "
               f"{d_ga:.3f} +- {e_ga:.3f}; the difference is bootstrapped over the {n} samples as a whole; all "
               "three normalized on |x| < 3h", figures=[path], derived="L1(Gaussian) - L1(G_e) > 0"),
-    ]
+    ] + more
