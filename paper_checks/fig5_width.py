@@ -14,8 +14,8 @@ HEIGHTS_FULL = (50, 100, 200, 400)
 #: take 3-5 million node updates to settle first in, first out (12 of 12 settled under a
 #: cap of 8 million, about 9 s a sample on one core), more than the scene's default cap.
 #: The box (half width 1200) is only 1.5 h wide there, so the window |x| <= 3h of the fit
-#: would be cut by the walls: h = 800 is read against h = 400 on the window |x| <= 1.5 h
-DEEP_FULL = (800, 24, ("effects.max_events=8000000",))
+#: would be cut by the walls: every depth is read again on |x| <= DEEP_WINDOW h, h = 800 too
+DEEP_FULL = (800, 24, 8_000_000)   # h, samples, work cap (node updates)
 DEEP_WINDOW = 1.5
 
 
@@ -92,11 +92,11 @@ def run(ctx: Context) -> list[Check]:
     n = r.samples
     deep = []
     if not ctx.quick:
-        # h = 800 against h = 400 on the window the box allows at 800 (independent runs:
-        # the errors of the two widths add in quadrature)
-        h_deep, n_deep, over = DEEP_FULL
+        # every depth on the window the box allows at the deepest (the fit's runs, taken
+        # again by their heights as integers so that their scene keys are the same)
+        h_deep, n_deep, cap = DEEP_FULL
         deep = (widths_of(ctx, tuple(int(v) for v in hs), 100, window=DEEP_WINDOW)
-                + widths_of(ctx, (h_deep,), n_deep, over, window=DEEP_WINDOW))
+                + widths_of(ctx, (h_deep,), n_deep, (f"effects.max_events={cap}",), window=DEEP_WINDOW))
     # samples (and unsettled ones) per depth: the deepest point of the full run has fewer
     def counts(rws):
         return ", ".join(f"{rw[3].samples} at h = {rw[0]:g}" + (f" ({u} unsettled)" if (u := rw[3].summary().get(
@@ -158,7 +158,7 @@ def run(ctx: Context) -> list[Check]:
             d_slope, d_err, verdict(abs(d_slope - 1) < 3 * d_err + 0.05),
             "/slope - 1/ < 3 standard errors + 0.05 (the finite window), as for the fit on |x| < 3h",
             f"weighted log-log fit of the rms width on |x| < {DEEP_WINDOW:g} h (the widest window the box allows at "
-            f"h = {dh[-1]:g}) over h = {', '.join(f'{v:g}' for v in dh)} (samples: {counts(deep)}; work cap 8 million "
+            f"h = {dh[-1]:g}) over h = {', '.join(f'{v:g}' for v in dh)} (samples: {counts(deep)}; work cap {cap:,} "
             f"updates at h = {dh[-1]:g}); widths {', '.join(f'{w:.1f} +- {e:.1f}' for w, e in zip(dw, de))}; local "
             f"slopes {loc}", figures=[path],
             finding=f"on |x| < {DEEP_WINDOW:g} h the width grows as h^{d_slope:.3f} +- {d_err:.3f}"
@@ -173,7 +173,8 @@ def run(ctx: Context) -> list[Check]:
               f"than h by {(slope - 1) / slope_err:.0f} standard errors, beyond the 0.05 allowed for the finite window "
               "(the law the paper states holds to within 10 % in the exponent)"
               + (f"; on |x| < {DEEP_WINDOW:g} h the slope over h = {dh[0]:g} to {dh[-1]:g} is {d_slope:.3f} +- "
-                 f"{d_err:.3f} (next check): the excess is in the tails between 1.5 h and 3 h, which at h = 400 reach the side walls" if deep else "")
+                 f"{d_err:.3f} (next check): the excess is in the tails between {DEEP_WINDOW:g} h and 3 h, which at "
+                 f"h = {hs[-1]:g} reach the side walls" if deep else "")
               if abs(slope - 1) >= 3 * slope_err + 0.05
               else ""),
         Check("Figure 5 shape: elastic, not Gaussian", "the large-h shape is close to G_e, not Gaussian",

@@ -125,7 +125,7 @@ class Net(NamedTuple):
 
 class Locks(NamedTuple):
     """Per defect, the lock rule's state (kept apart from :class:`Net`: carried in the Net
-    tuple, these arrays made every settle about 5 % slower, locks on or off)."""
+    tuple, these arrays measured about 5 % slower on Figure 4's scene, locks on or off)."""
 
     updates: np.ndarray  # number of updates so far (counted with lock_after only)
     locked: np.ndarray   # the type once locked: 0 not locked, 1 split, 2 merge
@@ -445,7 +445,7 @@ def _emit(med, net, removed, origin, ox, oz, f, nx_, nz_, parent, fc, merging): 
         st[H_CHAINS] += _chain_hash(net, cid)
 
 
-@kernel   # not inlined: it runs rarely, and inlined it made every settle about 5 % slower
+@kernel   # not inlined: only the lock rule's backstop calls it, rarely
 def _remove(med, net, locks, d, fc, merging):  # pragma: no cover - compiled
     """Take defect d out of the medium: its outputs are deleted and every chain that ends
     at it is cast again from its own origin, now passing through d.  Force is conserved:
