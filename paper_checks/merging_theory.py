@@ -242,9 +242,17 @@ def _widths(ctx: Context, quick: bool) -> Check:
     if ok.sum() >= 2:
         sf, sef = power_law_fit(h[ok], wf[ok], ef[ok])[:2]
         sm, sem = power_law_fit(h[ok], wm[ok], em[ok])[:2]
+        # the same runs on the narrower window of Figure 5's deep check (on |x| < 3h the
+        # frozen network's excess over slope 1 is in the tails between 1.5 h and 3 h)
+        core = [fig5_width.widths_of(ctx, hs, n, over, window=fig5_width.DEEP_WINDOW)
+                for n, over in ((n_frozen, ()), (n_mf, MF_POINT))]
+        (cf, cef), (cm, cem) = (power_law_fit(h[ok], np.array([r[1] for r in c])[ok],
+                                              np.array([r[2] for r in c])[ok])[:2] for c in core)
         fit = (f"slopes over h = {', '.join(f'{v:g}' for v in h[ok])} (the mean field self-consistent): frozen "
                f"{sf:.3f} +- {sef:.3f}, mean field {sm:.3f} +- {sem:.3f}, difference {sm - sf:+.3f} +- "
-               f"{math.hypot(sef, sem):.3f}. " + _slopes_say(sm - sf, math.hypot(sef, sem)))
+               f"{math.hypot(sef, sem):.3f}. " + _slopes_say(sm - sf, math.hypot(sef, sem))
+               + f" On |x| < {fig5_width.DEEP_WINDOW:g} h: frozen {cf:.3f} +- {cef:.3f}, mean field {cm:.3f} +- "
+               f"{cem:.3f}, difference {cm - cf:+.3f} +- {math.hypot(cef, cem):.3f}.")
     else:
         sf = sef = sm = sem = float("nan")
         fit = "fewer than two heights with a self-consistent mean field: no slope."
