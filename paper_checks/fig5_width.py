@@ -13,8 +13,8 @@ HEIGHTS_FULL = (50, 100, 200, 400)
 #: the deepest point of the full run, with its own sample count and work cap: its samples
 #: take 3-5 million node updates to settle first in, first out (12 of 12 settled under a
 #: cap of 8 million, about 9 s a sample on one core), more than the scene's default cap.
-#: The box (half width 1200) is only 1.5 h wide there, so the window |x| <= 3h of the fit
-#: would be cut by the walls: every depth is read again on |x| <= DEEP_WINDOW h, h = 800 too
+#: The box (half width 1200) is only 1.5 h wide there, so the window ``|x| <= 3h`` of the fit
+#: would be cut by the walls: every depth is read again on ``|x| <= DEEP_WINDOW h``, h = 800 too
 DEEP_FULL = (800, 24, 8_000_000)   # h, samples, work cap (node updates)
 DEEP_WINDOW = 1.5
 
