@@ -44,7 +44,7 @@ CASES_FULL = (("independent-angles", "30deg", 400.0, 200), ("symmetric-uniform-a
 CAPS = {("30deg", 800.0): 4_000_000, ("45deg", 100.0): 400_000}
 #: where the paper's procedure does not settle: a few samples with a small work cap, to count
 #: (measured beyond it: at 45 deg 4 of 4 samples at h = 200 still do not settle under 10
-#: million updates, while h = 100 settles; at 60 deg 3 of 4 do not at h = 50)
+#: million updates, while at h = 100 most do (32 of 48); at 60 deg 3 of 4 do not at h = 50)
 UNSETTLED_FULL = (("independent-angles", "45deg", 200.0, 6), ("independent-angles", "60deg", 200.0, 6))
 SLABS = 20
 WINDOWS = ((0.2, 0.4), (0.4, 0.6), (0.6, 0.8))
