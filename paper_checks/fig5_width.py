@@ -92,10 +92,9 @@ def run(ctx: Context) -> list[Check]:
     n = r.samples
     deep = []
     if not ctx.quick:
-        # every depth on the window the box allows at the deepest (the fit's runs, taken
-        # again by their heights as integers so that their scene keys are the same)
+        # every depth on the window the box allows at the deepest (the fit's own runs)
         h_deep, n_deep, cap = DEEP_FULL
-        deep = (widths_of(ctx, tuple(int(v) for v in hs), 100, window=DEEP_WINDOW)
+        deep = (widths_of(ctx, HEIGHTS_FULL, 100, window=DEEP_WINDOW)
                 + widths_of(ctx, (h_deep,), n_deep, (f"effects.max_events={cap}",), window=DEEP_WINDOW))
     # samples (and unsettled ones) per depth: the deepest point of the full run has fewer
     def counts(rws):

@@ -183,10 +183,15 @@ class Network:
                 break
             self._capacity *= 2  # the run is deterministic, so a rerun with room is the same run
         self._state, self._locks = net, locks
+        self.violations, self.removed = _violations(net.n_in, locks.locked), int(net.st[REMOVALS])
+        # a settle that ended by the locks' rule, not the paper's
+        if status == SETTLED and self.removed:
+            status = PRUNED
+        elif status == SETTLED and self.violations:
+            status = LOCKED
         # how it ended (SETTLED, UNSETTLED, CYCLE, LOCKED or PRUNED) and the exact
         # cycle's period (0: none found)
         self.status, self.period = int(status), int(period)
-        self.violations, self.removed = _violations(net.n_in, locks.locked), int(locks.removed.sum())
         return status == SETTLED, int(events)
 
     def chains(self) -> np.ndarray:
@@ -216,9 +221,8 @@ def _new_net(m: int, capacity: int, depth: np.ndarray, by_depth: bool, start_ign
 def _settle(med, net, locks, source, fc, merging, cap, seed, resolve, search_from, budget):  # pragma: no cover - compiled
     """The update procedure of the module docstring, from an empty network ``net``.
     Returns (status, node updates, cycle period); status FULL means the chain arrays were
-    too small.  With ``budget > 0`` the locks of the module docstring apply (status LOCKED
-    when the queue empties with a locked defect that breaks the paper's rule, PRUNED when
-    a defect was removed).  In a deterministic order (``seed < 0``) the procedure is a map of the
+    too small.  With ``budget > 0`` the locks of the module docstring apply (whether they
+    changed the network is read by :meth:`Network.settle`).  In a deterministic order (``seed < 0``) the procedure is a map of the
     network's state, so a state that recurs recurs forever.  From update ``search_from`` on
     the state's fingerprint is watched (Brent's cycle search); once a period is confirmed
     (the state recurs twice more) the run stops in the state the work cap would have
@@ -353,11 +357,6 @@ def _settle(med, net, locks, source, fc, merging, cap, seed, resolve, search_fro
                 _emit(med, net, locks.removed, d, med.px[d], med.pz[d], f, rx / f, rz / f, -1, fc, merging)
     if st[OVERFLOW]:
         return FULL, events, period
-    if budget > 0:
-        if st[REMOVALS] > 0:
-            return PRUNED, events, period
-        if _violations(net.n_in, locks.locked) > 0:
-            return LOCKED, events, period
     return SETTLED, events, period
 
 
