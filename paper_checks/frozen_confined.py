@@ -17,6 +17,10 @@ depth windows), whether it
 has a plateau (the three windows agree within 3 combined standard errors) and at what
 value, and its distance from nu.  In the full run the laws and angles the paper's
 procedure cannot settle are reported with their unsettled counts.
+
+The same in 3-D (the ``frozen3d`` scene: spheres, periodic in x and y, a square lattice of
+source chains), against the D = 3 confined ratio nu / (1 - nu) of the derived law and the
+3-D exact linear transport.
 """
 from __future__ import annotations
 
@@ -25,7 +29,7 @@ import math
 import numpy as np
 
 from chainsplit.numerics.mc.network_stats import FORCE_EDGES
-from chainsplit.numerics.mc.scene import from_dict
+from chainsplit.numerics.mc.scene import from_dict, load
 from chainsplit.numerics.mc.tallies import ratio_of_means
 from chainsplit.numerics.poisson import confined_ratio
 from chainsplit.numerics.transport import SupercriticalError, transport
@@ -46,6 +50,15 @@ CAPS = {("30deg", 800.0): 4_000_000, ("45deg", 100.0): 400_000}
 #: (measured beyond it: at 45 deg 4 of 4 samples at h = 200 still do not settle under 10
 #: million updates, while at h = 100 most do (32 of 48); at 60 deg 3 of 4 do not at h = 50)
 UNSETTLED_FULL = (("independent-angles", "45deg", 200.0, 6), ("independent-angles", "60deg", 200.0, 6))
+#: the 3-D layer (the ``frozen3d`` scene: 2w = 100, spheres, lambda = 11.4): (law, theta_M, h,
+#: samples); a sample costs about 0.3 s at h = 100, 1.6 s at h = 200 and 18 s at h = 400
+#: (3.5 to 4 million node updates: hence the cap)
+CASES_3D_QUICK = (("independent-angles", "30deg", 100.0, 8),)
+CASES_3D_FULL = (("independent-angles", "30deg", 200.0, 48), ("independent-angles", "30deg", 400.0, 12))
+CAP_3D = 8_000_000
+#: in 3-D already at 45 deg: 4 of 4 samples do not settle at h = 50 or 100 under 2 million
+#: updates, 2 of 4 at h = 25 (measured)
+UNSETTLED_3D_FULL = (("independent-angles", "45deg", 50.0, 4),)
 SLABS = 20
 WINDOWS = ((0.2, 0.4), (0.4, 0.6), (0.6, 0.8))
 SEED = 4100
@@ -59,6 +72,18 @@ def scene(law: str, theta: str, h: float, max_events: int = 2_000_000):
                                   "max_events": max_events},
                       "tallies": {"fields": True, "field_cells": [1, SLABS], "bottom_bins": 50,
                                   "merging_stats": True}}, "confined-frozen")
+
+
+def scene3d(law: str, theta: str, h: float, max_events: int = CAP_3D):
+    """The shipped ``frozen3d`` layer at depth h."""
+    return load("frozen3d", [f"geometry.height={h}", f"splitting.law={law!r}", f"splitting.theta_max={theta!r}",
+                             f"effects.max_events={max_events}", f"tallies.field_cells=[1, {SLABS}]"])
+
+
+def annealed_scene3d(law: str, theta: str, h: float):
+    """The 3-D layer filled with the annealed medium."""
+    return load("confined3d", [f"geometry.height={h}", f"splitting.law={law!r}", f"splitting.theta_max={theta!r}",
+                               "effects.small_forces='none'", "effects.cutoff=0.0"])
 
 
 def annealed_scene(law: str, theta: str, h: float):
@@ -126,74 +151,107 @@ def merging_row(r, law: str, theta: str, h: float, n: int) -> Check:
         f"{int(hist.sum())} chains from {n} samples")
 
 
+def _layer(ctx: Context, ax, sc, law: str, theta: str, h: float, n: int, seed: int, annealed) -> list[Check]:
+    """The ratio against depth in one layer: its check, its curve on ``ax``, and (2-D) what
+    merging does."""
+    dim = sc.geometry.dim
+    lam = sc.mean_free_path
+    r = ctx.runs.run(sc, n, seed, workers=2)
+    sm = r.summary()
+    nu = float(confined_ratio(law, theta, dim))
+    z = (np.arange(SLABS) + 0.5) * h / SLABS
+    rows = settled_rows(r)
+    per_row = [ratio_of_means(rows[:, 0, i], rows[:, 1, i]) for i in range(SLABS)]
+    ratio, err = np.array([e.mean for e in per_row]), np.array([e.error for e in per_row])
+    win = windows(rows)
+    mid = r.stress_ratio_mid()
+    spread = max(abs(win[i, 0] - win[j, 0]) / math.hypot(win[i, 1], win[j, 1])
+                 for i in range(3) for j in range(i + 1, 3))
+    plateau = spread < 3
+    line = ax.errorbar(z / lam, ratio, err, fmt="o", ms=3,
+                       label=f"frozen, {law}, {theta}, h = {h:g}: {n} samples ({sm.get('unsettled', 0)} unsettled)")
+    try:
+        ex = transport(annealed)
+        ex_txt = (f"exact linear transport (the annealed medium) at the same depth: mid-layer "
+                  f"{ex.stress_ratio_mid():.4f} "
+                  f"(k = {ex.k:.4f})")
+        ax.plot(ex.z / lam, ex.sigma_xx / ex.sigma_zz, "-", color=line[0].get_color(), lw=1,
+                label=f"exact linear transport, annealed medium (k = {ex.k:.3f})")
+    except SupercriticalError as e:
+        ex_txt = f"the annealed medium is supercritical at this depth ({e})"
+    label = f"derived confined ratio = {nu:.3f}"
+    if label not in ax.get_legend_handles_labels()[1]:   # one dashed line per value
+        ax.axhline(nu, color=line[0].get_color(), ls="--", lw=0.8, label=label)
+    where = ", ".join(f"{lo:.1f}-{hi:.1f} h: {m:.4f} +- {e:.4f}" for (lo, hi), (m, e) in zip(WINDOWS, win))
+    deep = abs(win[1, 0] - win[2, 0]) / math.hypot(win[1, 1], win[2, 1])
+    found = (f"a plateau at {win[1, 0]:.4f} +- {win[1, 1]:.4f}" if plateau else
+             f"no plateau: the ratio still changes with depth (windows differ by {spread:.1f} standard errors; "
+             f"the two deeper ones by {deep:.1f})")
+    # in 3-D the bottom profile is radial, out to r = w (its integral misses the corners of
+    # the square): the force reaching the bottom is the number to read
+    reach = (f"bottom integral {sm['bottom_integral']:.4f}" if dim == 2 else
+             f"force reaching the bottom {sm['walls_mean_force']['bottom'][-1]:.4f} of the load")
+    if dim == 2:
+        layer = "Periodic 2w = 500, uniform load (a comb 4 apart)"
+        what, derived = "against nu", f"{nu:.4f} (derived nu = confined ratio in 2-D)"
+    else:
+        layer = (f"3-D: spheres, periodic sides 2w = {sc.geometry.width:g} in x and y, uniform load (a square "
+                 f"lattice 4 apart)")
+        what, derived = "against the D = 3 theory", f"{nu:.4f} (derived nu/(1 - nu) in 3-D, nu = {nu / (1 + nu):.4f})"
+    checks = [Check(
+        f"frozen network{', 3-D' if dim == 3 else ''}, confined layer: sigma_xx/sigma_zz {what} ({law}, {theta}, "
+        f"h={h:g})",
+        "large-scale pseudo-elastic behaviour with the Poisson ratio nu(theta_M), on the paper's own model "
+        "(frozen defects with merging)", "nu(theta_M) (large-scale pseudo-elastic behaviour)", mid.mean, mid.error,
+        "MEASURED",
+        "plateau if the three depth windows agree within 3 combined standard errors; the mid-layer ratio "
+        "against the derived confined ratio is a measured deviation",
+        f"{found}; windows {where}; mid-layer minus the derived ratio {mid.mean - nu:+.4f} ({(mid.mean - nu) / nu:+.0%}); "
+        f"{ex_txt}. {layer}, h = {h:g} = {h / lam:.1f} lambda, "
+        f"cutoff {sc.effects.cutoff:g}, FIFO settle (work cap {sc.effects.max_events:,} updates), {n} samples (seed "
+        f"{seed}), {sm.get('unsettled', 0)} unsettled "
+        f"(left out of every ratio: their state is not a network), {reach}",
+        derived=derived)]
+    if dim == 2:
+        checks.append(merging_row(r, law, theta, h, n))
+    return checks
+
+
 def run(ctx: Context) -> list[Check]:
     cases = CASES_QUICK if ctx.quick else CASES_FULL
     p = plt()
-    fig, ax = p.subplots(figsize=(7, 4.5))
+    fig, (ax, ax3) = p.subplots(1, 2, figsize=(11, 4.5))
     checks = []
     for k, (law, theta, h, n) in enumerate(cases):
-        sc = scene(law, theta, h, CAPS.get((theta, h), 2_000_000))
-        lam = sc.mean_free_path
-        r = ctx.runs.run(sc, n, SEED + k, workers=2)
-        sm = r.summary()
-        nu = float(confined_ratio(law, theta, 2))
-        z = (np.arange(SLABS) + 0.5) * h / SLABS
-        rows = settled_rows(r)
-        per_row = [ratio_of_means(rows[:, 0, i], rows[:, 1, i]) for i in range(SLABS)]
-        ratio, err = np.array([e.mean for e in per_row]), np.array([e.error for e in per_row])
-        win = windows(rows)
-        mid = r.stress_ratio_mid()
-        spread = max(abs(win[i, 0] - win[j, 0]) / math.hypot(win[i, 1], win[j, 1])
-                     for i in range(3) for j in range(i + 1, 3))
-        plateau = spread < 3
-        line = ax.errorbar(z / lam, ratio, err, fmt="o", ms=3,
-                           label=f"frozen, {law}, {theta}, h = {h:g}: {n} samples ({sm.get('unsettled', 0)} unsettled)")
-        try:
-            ex = transport(annealed_scene(law, theta, h))
-            ex_txt = (f"exact linear transport (the annealed medium) at the same depth: mid-layer "
-                      f"{ex.stress_ratio_mid():.4f} "
-                      f"(k = {ex.k:.4f})")
-            ax.plot(ex.z / lam, ex.sigma_xx / ex.sigma_zz, "-", color=line[0].get_color(), lw=1,
-                    label=f"exact linear transport, annealed medium (k = {ex.k:.3f})")
-        except SupercriticalError as e:
-            ex_txt = f"the annealed medium is supercritical at this depth ({e})"
-        ax.axhline(nu, color=line[0].get_color(), ls="--", lw=0.8, label=f"derived nu = {nu:.3f}")
-        where = ", ".join(f"{lo:.1f}-{hi:.1f} h: {m:.4f} +- {e:.4f}" for (lo, hi), (m, e) in zip(WINDOWS, win))
-        deep = abs(win[1, 0] - win[2, 0]) / math.hypot(win[1, 1], win[2, 1])
-        found = (f"a plateau at {win[1, 0]:.4f} +- {win[1, 1]:.4f}" if plateau else
-                 f"no plateau: the ratio still changes with depth (windows differ by {spread:.1f} standard errors; "
-                 f"the two deeper ones by {deep:.1f})")
-        checks.append(Check(
-            f"frozen network, confined layer: sigma_xx/sigma_zz against nu ({law}, {theta}, h={h:g})",
-            "large-scale pseudo-elastic behaviour with the Poisson ratio nu(theta_M), on the paper's own model "
-            "(frozen defects with merging)", "nu(theta_M) (large-scale pseudo-elastic behaviour)", mid.mean, mid.error,
-            "MEASURED",
-            "plateau if the three depth windows agree within 3 combined standard errors; the mid-layer ratio "
-            "against nu is a measured deviation",
-            f"{found}; windows {where}; mid-layer minus nu {mid.mean - nu:+.4f} ({(mid.mean - nu) / nu:+.0%}); "
-            f"{ex_txt}. Periodic 2w = 500, uniform load (a comb 4 apart), h = {h:g} = {h / lam:.1f} lambda, "
-            f"cutoff 1e-5, FIFO settle (work cap {sc.effects.max_events:,} updates), {n} samples (seed {SEED + k}), {sm.get('unsettled', 0)} unsettled "
-            f"(left out of every ratio: their state is not a network), bottom integral {sm['bottom_integral']:.4f}",
-            derived=f"{nu:.4f} (derived nu = confined ratio in 2-D)"))
-        checks.append(merging_row(r, law, theta, h, n))
+        checks += _layer(ctx, ax, scene(law, theta, h, CAPS.get((theta, h), 2_000_000)), law, theta, h, n, SEED + k,
+                         annealed_scene(law, theta, h))
+    for k, (law, theta, h, n) in enumerate(CASES_3D_QUICK if ctx.quick else CASES_3D_FULL):
+        checks += _layer(ctx, ax3, scene3d(law, theta, h), law, theta, h, n, SEED + 20 + k,
+                         annealed_scene3d(law, theta, h))
     if not ctx.quick:
-        for law, theta, h, n in UNSETTLED_FULL:
-            r = ctx.runs.run(scene(law, theta, h, max_events=400_000), n, SEED + 50, workers=2)
+        unsettled = [(scene(law, theta, h, max_events=400_000), "", law, theta, h, n) for law, theta, h, n in UNSETTLED_FULL]
+        unsettled += [(scene3d(law, theta, h, max_events=400_000), ", 3-D", law, theta, h, n)
+                      for law, theta, h, n in UNSETTLED_3D_FULL]
+        for sc, d3, law, theta, h, n in unsettled:
+            r = ctx.runs.run(sc, n, SEED + 50, workers=2)
             sm = r.summary()
             checks.append(Check(
-                f"frozen network, confined layer: does the paper's procedure settle? ({law}, {theta}, h={h:g})",
+                f"frozen network{d3}, confined layer: does the paper's procedure settle? ({law}, {theta}, h={h:g})",
                 "the Psi-Y update procedure reaches a steady network", "(implicit: the procedure is run to a steady network)",
                 sm.get("unsettled", 0), 0, "MEASURED", "unsettled samples out of those run (work cap 400 000 "
                 "node updates, 2 shuffled retries)",
                 f"{sm.get('unsettled', 0)} of {n} unsettled; no ratio is read where the network does not exist"))
-    ax.axhline(1.0, color="k", lw=0.6)
-    ax.set_xlabel(f"depth z / lambda (lambda = {1 / (2 * 0.028):.1f} a)")
-    ax.set_ylabel("sigma_xx / sigma_zz")
-    ax.set_title("Frozen network with merging, confined layer (dashed: derived nu; line: exact linear transport)",
-                 fontsize=9)
-    ax.legend(fontsize=7)
-    stamp(fig, "periodic sides 2w = 500 a, uniform load (a comb of vertical chains 4 a apart), rho_d = 0.028 / a^2, "
-          "cutoff 1e-5; errors: delta method over the settled samples")
+    for a_, lam in ((ax, 1 / (2 * 0.028)), (ax3, 1 / (math.pi * 0.028))):
+        a_.axhline(1.0, color="k", lw=0.6)
+        a_.set_xlabel(f"depth z / lambda (lambda = {lam:.1f} a)")
+        a_.set_ylabel("sigma_xx / sigma_zz")
+        a_.legend(fontsize=6)
+    ax.set_title("2-D: frozen network with merging, confined layer", fontsize=9)
+    ax3.set_title("3-D: the same with spheres, periodic in x and y", fontsize=9)
+    fig.suptitle("dashed: derived confined ratio; line: exact linear transport (the annealed medium)", fontsize=9)
+    stamp(fig, "2-D: periodic sides 2w = 500 a, uniform load (a comb of vertical chains 4 a apart), rho_d = 0.028 / a^2, "
+          "cutoff 1e-5; 3-D: 2w = 100 a, a square lattice 4 a apart, rho_d = 0.028 / a^3, cutoff 2e-6; errors: delta "
+          "method over the settled samples")
     fig.tight_layout()
     path = ctx.out / "frozen_confined.png"
     save(fig, path)

@@ -139,6 +139,21 @@ def mc_bench(quick: bool = False) -> dict:
         out[f"periodic_frozen_seconds_per_sample_by_{label}"] = per
         out[f"periodic_frozen_cost_exponent_in_{label}"] = float(
             np.polyfit(np.log(list(per)), np.log(list(per.values())), 1)[0])
+    # 3-D frozen (the frozen3d scene, periodic in x and y): cost against h at 2w = 100 and
+    # against 2w at h = 50, each over a factor 8 (compiled once, outside the timing; from
+    # 2w = 50: in a 2w = 25 layer 1 sample of 4 cycles to the work cap)
+    run(load("frozen3d", ["geometry.height=25", "geometry.width=50"]), 1, seed=0)
+    for label, key, values in (("h", "geometry.height", (25, 50, 100, 200)),
+                               ("2w", "geometry.width", (50, 100, 200, 400))):
+        fixed = ["geometry.height=50"] if label == "2w" else []
+        per = {}
+        for v in values:
+            sc = load("frozen3d", fixed + [f"{key}={v}", "tallies.fields=false"])
+            k = 2 if v >= 200 else 4
+            t, r = _timed(sc, k, repeats=1)
+            per[v] = t / k
+        out[f"frozen3d_seconds_per_sample_by_{label}"] = per
+        out[f"frozen3d_cost_exponent_in_{label}"] = _exponent(per)
     if not quick:
         # the paper's Figure 4 workload itself: h = 400, 1000 samples, 2 workers
         t, r = _timed(load("fig4"), 1000, workers=2, repeats=1)
@@ -159,7 +174,11 @@ def write_report(res: dict, path) -> None:
             ("frozen, periodic (confined-frozen)", "h", "periodic_frozen_cost_exponent_in_h",
              "periodic_frozen_seconds_per_sample_by_h"),
             ("frozen, periodic (confined-frozen, h = 100)", "2w", "periodic_frozen_cost_exponent_in_2w",
-             "periodic_frozen_seconds_per_sample_by_2w")]
+             "periodic_frozen_seconds_per_sample_by_2w"),
+            ("frozen 3-D, periodic (frozen3d, 2w = 100)", "h", "frozen3d_cost_exponent_in_h",
+             "frozen3d_seconds_per_sample_by_h"),
+            ("frozen 3-D, periodic (frozen3d, h = 50)", "2w", "frozen3d_cost_exponent_in_2w",
+             "frozen3d_seconds_per_sample_by_2w")]
     table = ["", "## Scaling (cost per sample against size, fitted exponent)", "",
              "| engine | size | range | exponent |", "|---|---|---|---|"]
     for name, var, ek, pk in scal:

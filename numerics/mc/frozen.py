@@ -1,5 +1,8 @@
-"""The frozen medium with merging: the paper's Psi-Y network (Section 2), in 2-D, with
-absorbing or periodic sides (``defects.py``: a chain that leaves one side enters the other).
+"""The frozen medium with merging: the paper's Psi-Y network (Section 2), in 2-D (discs) or
+3-D (spheres), with absorbing or periodic sides (``defects.py``: a chain that leaves one side
+enters the other).  In 3-D a split puts both children in one plane through the incoming
+direction, at the defect's frozen azimuth, and a merge goes along the 3-D resultant; the
+settle kernel is compiled once per dimension (``defects.is_three``).
 
 Defects (``defects.py``) are placed before any chain moves; each defect draws its split
 (angles, force weights and mirror side) once, from the scene's law through
@@ -61,12 +64,13 @@ import numpy as np
 from ..jit import kernel
 from ..sampling import W1, W2, child_dirs
 from . import network_stats
-from .defects import GIVEN_UP, Medium, place_defects, ray_cast
+from .defects import GIVEN_UP, Medium, cast, is_three, place_defects
 from .geometry import BOTTOM, Box, source_chains
 from .scene import Scene
 from .tallies import ChunkTally
 
-__all__ = ["CHAIN_COLUMNS", "DROPPED", "Network", "UNIT", "simulate_chunk"]
+__all__ = ["CHAIN_COLUMNS", "CHAIN_COLUMNS_3D", "DROPPED", "Network", "UNIT", "chain_columns", "chain_slices",
+           "simulate_chunk"]
 
 UNIT = 1  # samples per random stream: each sample has its own (see run.py)
 
@@ -79,13 +83,27 @@ DROPPED = -10
 # columns of the chain arrays: integer ``ci`` and float ``cf``
 ORIGIN, TARGET, PARENT = range(3)
 F, NX, NZ, X0, Z0, X1, Z1 = range(7)
+# in 3-D three more float columns, after those of 2-D (so that the helpers that read only
+# F, NX, NZ serve both)
+NY, Y0, Y1 = range(7, 10)
 # the scalar state of a settle (an int64 array, so that the helpers can update it)
 N_CHAINS, Q_HEAD, Q_LEN, STAMP, OVERFLOW, BY_DEPTH, START_IGNORE, H_CHAINS, H_RANK, TRACK, REMOVALS = range(11)
 
-#: columns of :meth:`Network.chains` (and of the ``network_chains`` tally)
+#: columns of :meth:`Network.chains` (and of the ``network_chains`` tally) in 2-D, and in 3-D
 CHAIN_COLUMNS = ("origin", "target", "force", "nx", "nz", "x0", "z0", "x1", "z1")
+CHAIN_COLUMNS_3D = ("origin", "target", "force", "nx", "ny", "nz", "x0", "y0", "z0", "x1", "y1", "z1")
 C_ORIGIN, C_TARGET, C_FORCE = 0, 1, 2
 C_DIR, C_START, C_END = slice(3, 5), slice(5, 7), slice(7, 9)
+
+
+def chain_slices(dim: int) -> tuple[slice, slice, slice]:
+    """The direction, start and end columns of :meth:`Network.chains` in ``dim`` dimensions."""
+    return (C_DIR, C_START, C_END) if dim == 2 else (slice(3, 6), slice(6, 9), slice(9, 12))
+
+
+def chain_columns(dim: int) -> tuple[str, ...]:
+    """The column names of :meth:`Network.chains` in ``dim`` dimensions."""
+    return CHAIN_COLUMNS if dim == 2 else CHAIN_COLUMNS_3D
 
 
 def wall_of(target: np.ndarray) -> np.ndarray:
@@ -144,12 +162,15 @@ class Network:
         m = defects.shape[0]
         self.m = m
         self.src = m  # node index of the source
-        split = scene.law.pool(rng, m, scene.theta_max, 2)
+        self.dim = scene.geometry.dim
+        split = scene.law.pool(rng, m, scene.theta_max, self.dim)
         self.medium = Medium.build(defects, scene.medium.defect_radius, self.box, split)
         self.fc = scene.effects.cutoff if scene.effects.small_forces == "cutoff" else 0.0
         self.merging = scene.effects.merging
         _, pos, dirs, f = source_chains(scene, rng, 1)
-        self.source = np.column_stack([f, dirs, pos])  # rows (f, nx, nz, x, z)
+        # rows (f, nx, nz, x, z), in 3-D followed by (ny, y)
+        cols = [f, dirs[:, 0], dirs[:, -1], pos[:, 0], pos[:, -1]]
+        self.source = np.column_stack(cols + ([dirs[:, 1], pos[:, 1]] if self.dim == 3 else []))
         # With merging an update emits at most two chains, so sources + 2 max_events chains
         # always suffice; the room is cleared when a settle starts, so small boxes start
         # with less and grow on demand (a settle that runs out is rerun with twice the room)
@@ -169,7 +190,7 @@ class Network:
             # order is deterministic and would only repeat itself
             by_depth = self.scene.effects.order == "depth" and order_rng is None
             net = _new_net(self.m, self._capacity, self.medium.pz, by_depth,
-                           self.scene.effects.start_in_disc == "ignore")
+                           self.scene.effects.start_in_disc == "ignore", self.dim)
             # the cycle search starts at a quarter of the cap, so that samples that settle
             # (Figure 4: 99 % within 100 000 updates of a 500 000 cap) do not pay for it
             cap, budget = self.scene.effects.max_events, self.scene.effects.lock_after
@@ -195,20 +216,23 @@ class Network:
         return status == SETTLED, int(events)
 
     def chains(self) -> np.ndarray:
-        """Alive chains, one row each, columns :data:`CHAIN_COLUMNS`."""
+        """Alive chains, one row each, columns :data:`CHAIN_COLUMNS` (in 3-D :data:`CHAIN_COLUMNS_3D`)."""
         net = self._state
         keep = np.flatnonzero(net.alive[:net.st[N_CHAINS]])
-        return np.concatenate([net.ci[keep, :PARENT].astype(float), net.cf[keep]], axis=1)
+        cf = net.cf[keep]
+        if self.dim == 3:   # into the order of CHAIN_COLUMNS_3D
+            cf = cf[:, [F, NX, NY, NZ, X0, Y0, Z0, X1, Y1, Z1]]
+        return np.concatenate([net.ci[keep, :PARENT].astype(float), cf], axis=1)
 
     def types(self) -> np.ndarray:
         """Per defect: 0 free, 1 split (one parent), 2 merge (two or more parents)."""
         return np.minimum(self._state.n_in, 2)
 
 
-def _new_net(m: int, capacity: int, depth: np.ndarray, by_depth: bool, start_ignore: bool) -> Net:
+def _new_net(m: int, capacity: int, depth: np.ndarray, by_depth: bool, start_ignore: bool, dim: int = 2) -> Net:
     st = np.zeros(11, np.int64)
     st[BY_DEPTH], st[START_IGNORE] = by_depth, start_ignore
-    return Net(ci=np.empty((capacity, 3), np.int64), cf=np.empty((capacity, 7)),
+    return Net(ci=np.empty((capacity, 3), np.int64), cf=np.empty((capacity, 7 if dim == 2 else 10)),
                alive=np.zeros(capacity, np.bool_), in_next=np.empty(capacity, np.int64),
                in_prev=np.empty(capacity, np.int64), out_next=np.empty(capacity, np.int64),
                mark=np.zeros(capacity, np.int64), in_head=-np.ones(m, np.int64), in_tail=-np.ones(m, np.int64),
@@ -228,14 +252,18 @@ def _settle(med, net, locks, source, fc, merging, cap, seed, resolve, search_fro
     (the state recurs twice more) the run stops in the state the work cap would have
     reached (UNSETTLED: the same network, fewer updates), or with ``resolve`` in the
     state of the cycle with the fewest queued nodes (CYCLE)."""
+    # a constant of each compiled version (a 3-D medium is another type): the 2-D kernel
+    # has no 3-D branch (read from the medium at run time, it cost Figure 4 about 4 %)
+    three = is_three(med)
     m = med.px.shape[0]
     src = m
     st = net.st
     if seed >= 0:
         np.random.seed(seed)
     for s in range(source.shape[0]):
-        _emit(med, net, locks.removed, src, source[s, 3], source[s, 4], source[s, 0], source[s, 1], source[s, 2], -1,
-              fc, merging)
+        oy, ny_ = (source[s, 6], source[s, 5]) if three else (0.0, 0.0)
+        _emit(med, net, locks.removed, src, source[s, 3], oy, source[s, 4], source[s, 0], source[s, 1], ny_,
+              source[s, 2], -1, fc, merging, three)
     events = 0
     # Brent's search for an exact cycle of the state (deterministic orders only): the
     # fingerprint at ``saved`` (``lam`` updates ago) against the present one; a candidate
@@ -339,22 +367,28 @@ def _settle(med, net, locks, source, fc, merging, cap, seed, resolve, search_fro
             while c >= 0:
                 if merging or net.mark[c] != -stamp:
                     f = net.cf[c, F]
-                    ax, ay, az, bx, by, bz = child_dirs(net.cf[c, NX], 0.0, net.cf[c, NZ], med.split, d, True)
-                    _emit(med, net, locks.removed, d, med.px[d], med.pz[d], f * med.split[W1, d], ax, az, c, fc,
-                          merging)
-                    _emit(med, net, locks.removed, d, med.px[d], med.pz[d], f * med.split[W2, d], bx, bz, c, fc,
-                          merging)
+                    ny_, oy = (net.cf[c, NY], med.py[d]) if three else (0.0, 0.0)
+                    ax, ay, az, bx, by, bz = child_dirs(net.cf[c, NX], ny_, net.cf[c, NZ], med.split, d, not three)
+                    _emit(med, net, locks.removed, d, med.px[d], oy, med.pz[d], f * med.split[W1, d], ax, ay, az, c,
+                          fc, merging, three)
+                    _emit(med, net, locks.removed, d, med.px[d], oy, med.pz[d], f * med.split[W2, d], bx, by, bz, c,
+                          fc, merging, three)
                 c = net.in_next[c]
         else:
-            rx, rz = 0.0, 0.0
+            rx, ry, rz = 0.0, 0.0, 0.0
             c = net.in_head[d]
             while c >= 0:
                 rx += net.cf[c, F] * net.cf[c, NX]
                 rz += net.cf[c, F] * net.cf[c, NZ]
+                if three:
+                    ry += net.cf[c, F] * net.cf[c, NY]
                 c = net.in_next[c]
-            f = math.hypot(rx, rz)
+            # (one call site: each inlined _emit costs compile time)
+            f = math.sqrt(rx * rx + ry * ry + rz * rz) if three else math.hypot(rx, rz)
             if f > 0:
-                _emit(med, net, locks.removed, d, med.px[d], med.pz[d], f, rx / f, rz / f, -1, fc, merging)
+                oy = med.py[d] if three else 0.0
+                _emit(med, net, locks.removed, d, med.px[d], oy, med.pz[d], f, rx / f, ry / f, rz / f, -1, fc,
+                      merging, three)
     if st[OVERFLOW]:
         return FULL, events, period
     return SETTLED, events, period
@@ -377,9 +411,10 @@ def _violations(n_in, locked):  # pragma: no cover - compiled
 # passes the Net and Medium tuples as some 250 scalars, and inlining them took a settled
 # Figure 4 sample (h = 400) from 45 ms to 34 ms with identical networks.
 @kernel(inline="always")
-def _emit(med, net, removed, origin, ox, oz, f, nx_, nz_, parent, fc, merging):  # pragma: no cover - compiled
+def _emit(med, net, removed, origin, ox, oy, oz, f, nx_, ny_, nz_, parent, fc, merging, three):  # pragma: no cover
     """Cast a chain from ``origin``; it stops at the first defect that is not one of its
-    ancestors (no cycles), at a wall, or at once if below the cutoff."""
+    ancestors (no cycles), at a wall, or at once if below the cutoff.  (``oy``, ``ny_``: read in
+    3-D only, ``three``, a constant of each settle kernel.)"""
     st = net.st
     cid = st[N_CHAINS]
     if cid >= net.ci.shape[0]:
@@ -393,6 +428,8 @@ def _emit(med, net, removed, origin, ox, oz, f, nx_, nz_, parent, fc, merging): 
     net.alive[cid] = True
     net.out_next[cid] = net.out_head[origin]
     net.out_head[origin] = cid
+    if three:
+        cf[cid, NY], cf[cid, Y0], cf[cid, Y1] = ny_, oy, oy
     if f < fc:
         ci[cid, TARGET] = DROPPED
         cf[cid, X1], cf[cid, Z1] = ox, oz
@@ -403,7 +440,7 @@ def _emit(med, net, removed, origin, ox, oz, f, nx_, nz_, parent, fc, merging): 
     # with start_in_disc = 'ignore', from 0 (only discs entered after the start)
     tmin = 0.0 if st[START_IGNORE] else -1.0
     while True:
-        j, te, tw, wall = ray_cast(med, ox, oz, nx_, nz_, tmin, origin)
+        j, te, tw, wall = cast(med, ox, oy, oz, nx_, ny_, nz_, tmin, origin, three)
         if j < 0:
             break
         if st[REMOVALS] and removed[j]:
@@ -425,6 +462,11 @@ def _emit(med, net, removed, origin, ox, oz, f, nx_, nz_, parent, fc, merging): 
         if med.periodic:
             x1 += 2 * med.w * round((ox + te * nx_ - x1) / (2 * med.w))
         cf[cid, X1], cf[cid, Z1] = x1, med.pz[j]
+        if three:
+            y1 = med.py[j]
+            if med.periodic:
+                y1 += 2 * med.w * round((oy + te * ny_ - y1) / (2 * med.w))
+            cf[cid, Y1] = y1
         # append to j's incoming list (arrival order)
         net.in_next[cid], net.in_prev[cid] = -1, net.in_tail[j]
         if net.in_tail[j] >= 0:
@@ -440,6 +482,8 @@ def _emit(med, net, removed, origin, ox, oz, f, nx_, nz_, parent, fc, merging): 
     else:
         ci[cid, TARGET] = -1 - wall
         cf[cid, X1], cf[cid, Z1] = ox + tw * nx_, oz + tw * nz_
+        if three:
+            cf[cid, Y1] = oy + tw * ny_
     if st[TRACK]:
         st[H_CHAINS] += _chain_hash(net, cid)
 
@@ -462,8 +506,9 @@ def _remove(med, net, locks, d, fc, merging):  # pragma: no cover - compiled
         nxt = net.in_next[c]
         origin, parent = net.ci[c, ORIGIN], net.ci[c, PARENT]
         ox, oz, f, nx_, nz_ = net.cf[c, X0], net.cf[c, Z0], net.cf[c, F], net.cf[c, NX], net.cf[c, NZ]
+        oy, ny_ = (net.cf[c, Y0], net.cf[c, NY]) if is_three(med) else (0.0, 0.0)
         _delete(net, c)
-        _emit(med, net, locks.removed, origin, ox, oz, f, nx_, nz_, parent, fc, merging)
+        _emit(med, net, locks.removed, origin, ox, oy, oz, f, nx_, ny_, nz_, parent, fc, merging, is_three(med))
         c = nxt
 
 
@@ -640,6 +685,7 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
     """``n_samples`` frozen samples, one after the other, sample k from ``rngs[k]``."""
     tally = ChunkTally(scene, n_samples, UNIT)
     box = Box.from_scene(scene)
+    dirs, start, end = chain_slices(box.dim)
     unsettled = np.zeros(n_samples, bool)
     retried = np.zeros(n_samples, np.int64)
     period = np.zeros(n_samples, np.int64)
@@ -654,7 +700,7 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
     for k in range(n_samples):
         rng = rngs[k]
         defects = place_defects(rng, box.half_width, box.height, scene.medium.defect_density,
-                                scene.medium.defect_radius, box.periodic, scene.medium.discs == "inside")
+                                scene.medium.defect_radius, box.periodic, scene.medium.discs == "inside", box.dim)
         net = Network(scene, rng, defects)
         ok, events = net.settle()
         period[k] = net.period
@@ -670,9 +716,9 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
         _score(tally, k, ch, net.src, box)
         if tally.fields_on:
             live = ch[ch[:, C_TARGET] != DROPPED]
-            seg = live[:, C_END] - live[:, C_START]
-            tally.track(np.full(live.shape[0], k), live[:, C_START], live[:, C_DIR], live[:, C_FORCE],
-                        np.hypot(seg[:, 0], seg[:, 1]), rng)
+            seg = live[:, end] - live[:, start]
+            ell = np.hypot(seg[:, 0], seg[:, 1]) if box.dim == 2 else np.linalg.norm(seg, axis=1)
+            tally.track(np.full(live.shape[0], k), live[:, start], live[:, dirs], live[:, C_FORCE], ell, rng)
         tally.n_events[k] = events
         if stats is not None:
             one = network_stats.sample_stats(ch, defects, net._state.n_in, scene.geometry.width, box.height,
@@ -712,17 +758,18 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
 def _score(tally: ChunkTally, k: int, ch: np.ndarray, src: int, box: Box) -> None:
     """Book sample k: applied force (the source's chains), walls, cutoff losses."""
     sid = np.full(ch.shape[0], k)
-    fn = ch[:, C_FORCE, None] * ch[:, C_DIR]
+    dirs, _, end_cols = chain_slices(box.dim)
+    fn = ch[:, C_FORCE, None] * ch[:, dirs]
     from_src = ch[:, C_ORIGIN] == src
     tally.applied(sid[from_src], fn[from_src])
     walls = is_wall(ch[:, C_TARGET])
     dropped = ch[:, C_TARGET] == DROPPED
     if np.any(walls):
-        end = ch[walls, C_END]
+        end = ch[walls, end_cols]
         if box.periodic:   # an exit across the seam is binned where it really is
             end = end.copy()
-            end[:, 0] = (end[:, 0] + box.half_width) % (2 * box.half_width) - box.half_width
-        tally.absorbed(k, wall_of(ch[walls, C_TARGET]).astype(np.intp), end, ch[walls, C_DIR],
+            end[:, :-1] = (end[:, :-1] + box.half_width) % (2 * box.half_width) - box.half_width
+        tally.absorbed(k, wall_of(ch[walls, C_TARGET]).astype(np.intp), end, ch[walls, dirs],
                        ch[walls, C_FORCE])
     if np.any(dropped):
         tally.dropped(sid[dropped], fn[dropped])

@@ -67,8 +67,9 @@ def source_chains(s: Scene, rng: np.random.Generator, n_samples: int):
     plane at a random azimuth per sample); ``vertical``: one vertical chain from the top
     centre; ``uniform``: on an annealed medium one vertical chain at a uniformly random
     point of the top per sample (the process is linear, so that is the uniform load), on a
-    frozen or mean-field medium a comb of vertical chains ``source.spacing`` apart at a random offset,
-    sharing the force (merging makes the frozen model nonlinear).
+    frozen or mean-field medium a comb of vertical chains ``source.spacing`` apart at a random offset
+    (in 3-D a square lattice of them), sharing the force (merging makes the frozen model
+    nonlinear).
     """
     dim, F = s.geometry.dim, s.source.force
     kind = s.source.kind
@@ -87,11 +88,19 @@ def source_chains(s: Scene, rng: np.random.Generator, n_samples: int):
         dirs[:, -1] = np.cos(th)
         return sid, np.zeros((2 * n_samples, dim)), dirs, np.full(2 * n_samples, F / (2 * np.cos(th)))
     if kind == "uniform" and s.medium.kind != "annealed":
-        combs = [np.arange(-w + s.source.spacing * rng.random(), w, s.source.spacing) for _ in range(n_samples)]
-        sid = np.repeat(np.arange(n_samples), [c.size for c in combs])
+        sp = s.source.spacing
+        if dim == 2:
+            combs = [np.arange(-w + sp * rng.random(), w, sp)[:, None] for _ in range(n_samples)]
+        else:   # a square lattice of vertical chains at a random offset
+            combs = []
+            for _ in range(n_samples):
+                ox, oy = sp * rng.random(2)
+                gx, gy = np.meshgrid(np.arange(-w + ox, w, sp), np.arange(-w + oy, w, sp), indexing="ij")
+                combs.append(np.column_stack([gx.ravel(), gy.ravel()]))
+        sid = np.repeat(np.arange(n_samples), [len(c) for c in combs])
         pos = np.zeros((sid.size, dim))
-        pos[:, 0] = np.concatenate(combs)
-        f = np.concatenate([np.full(c.size, F / c.size) for c in combs])
+        pos[:, :-1] = np.concatenate(combs)
+        f = np.concatenate([np.full(len(c), F / len(c)) for c in combs])
     else:
         sid = np.arange(n_samples)
         pos = np.zeros((n_samples, dim))

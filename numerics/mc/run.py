@@ -175,10 +175,11 @@ class RunResult:
 
     def network(self) -> dict:
         """The first sample's network (``tallies.network = true``): chains by column name
-        (see ``frozen.CHAIN_COLUMNS``), defect centres and types (0 free, 1 split, 2 merge)."""
-        from .frozen import CHAIN_COLUMNS
+        (see ``frozen.CHAIN_COLUMNS``, in 3-D ``CHAIN_COLUMNS_3D``), defect centres and types
+        (0 free, 1 split, 2 merge)."""
+        from .frozen import chain_columns
         ch = self.data["network_chains"]
-        return {"chains": {c: ch[:, k] for k, c in enumerate(CHAIN_COLUMNS)},
+        return {"chains": {c: ch[:, k] for k, c in enumerate(chain_columns(self.scene.geometry.dim))},
                 "defects": self.data["network_defects"], "types": self.data["network_types"]}
 
 

@@ -21,8 +21,10 @@ from ..laws import get_law
 #: Random sequential addition of discs saturates at coverage 0.547 (2-D); a denser
 #: frozen medium cannot be placed that way.
 RSA_COVERAGE_2D = 0.547
+#: ... and spheres at volume fraction 0.384 (3-D)
+RSA_VOLUME_3D = 0.384
 SHIPPED = ("fig3", "fig4", "fig5", "annealed", "annealed3d", "confined", "confined3d", "confined-frozen",
-           "confined-mean-field")
+           "confined-mean-field", "frozen3d")
 
 
 class SceneError(ValueError):
@@ -215,9 +217,13 @@ def validate(s: Scene) -> None:
         if m.kind != "annealed":
             _fail("medium.mean_free_path", m.mean_free_path,
                   "only for an annealed medium (a frozen medium's follows from its defects)")
-    if m.kind == "frozen":
-        if g.dim != 2:
-            _fail("geometry.dim", g.dim, "2 for a frozen medium (3-D frozen defects are not implemented)")
+    if m.kind == "frozen" and g.dim == 3:
+        phi = m.defect_density * 4 * math.pi * m.defect_radius ** 3 / 3
+        if phi > RSA_VOLUME_3D:
+            _fail("medium.defect_density", m.defect_density,
+                  f"volume fraction rho 4 pi a^3 / 3 = {phi:.3f} exceeds {RSA_VOLUME_3D}, the random sequential "
+                  f"packing limit of spheres (rho <= {RSA_VOLUME_3D / (4 * math.pi * m.defect_radius ** 3 / 3):.4g})")
+    elif m.kind == "frozen":
         cov = m.defect_density * math.pi * m.defect_radius ** 2
         if cov > RSA_COVERAGE_2D:
             _fail("medium.defect_density", m.defect_density,
@@ -281,6 +287,8 @@ def validate(s: Scene) -> None:
                 _fail(key, value, f"only for a frozen medium (this one is {m.kind}: leave it at {default!r})")
     if t.order_check and m.kind != "frozen":
         _fail("tallies.order_check", True, "only for a frozen medium")
+    if t.merging_stats and g.dim == 3:
+        _fail("tallies.merging_stats", True, "false in 3-D (its statistics are those of the 2-D network)")
     if t.merging_stats and m.kind == "annealed":
         _fail("tallies.merging_stats", True, "only for a frozen or mean-field medium (the annealed one does not merge)")
     if t.network and m.kind != "frozen":

@@ -290,8 +290,8 @@ def test_periodic_ray_cast_equals_a_cast_in_the_tiled_medium():
         o = rng.uniform([-w, 0.0], [w, h])
         ang = rng.uniform(-np.pi, np.pi)
         nx_, nz_ = np.sin(ang), np.cos(ang)
-        j, te, tw, wall = ray_cast(per, o[0], o[1], nx_, nz_, -1.0, -1)
-        jb, teb, twb, wallb = ray_cast(big, o[0], o[1], nx_, nz_, -1.0, -1)
+        j, te, tw, wall = ray_cast(per, o[0], 0.0, o[1], nx_, 0.0, nz_, -1.0, -1)
+        jb, teb, twb, wallb = ray_cast(big, o[0], 0.0, o[1], nx_, 0.0, nz_, -1.0, -1)
         t_end = te if j >= 0 else tw
         if abs(o[0] + t_end * nx_) > 3 * w - 1e-9:
             continue   # beyond the tiled copies: the two media differ there
