@@ -62,7 +62,7 @@ def _shapes(per: np.ndarray, x: np.ndarray, h: float):
     return win, dx, g / norm, ge, gg, norm
 
 
-def _distances(per: np.ndarray, x: np.ndarray, h: float) -> tuple[float, float]:
+def shape_distances(per: np.ndarray, x: np.ndarray, h: float) -> tuple[float, float]:
     """L1 distances of the mean bottom profile of ``per`` to G_e and to the Gaussian of the
     same rms width, all three normalized on |x| <= 3h."""
     _, dx, gn, ge, gg, _ = _shapes(per, x, h)
@@ -82,9 +82,9 @@ def run(ctx: Context) -> list[Check]:
     prof = r.profile()
     x = prof["x"]
     per = r.bottom_samples()
-    d_el, d_ga = _distances(per, x, h)
+    d_el, d_ga = shape_distances(per, x, h)
     rng = np.random.default_rng(55)
-    boot = np.array([_distances(per[rng.integers(0, per.shape[0], per.shape[0])], x, h) for _ in range(200)])
+    boot = np.array([shape_distances(per[rng.integers(0, per.shape[0], per.shape[0])], x, h) for _ in range(200)])
     e_el, e_ga = boot.std(axis=0)
     e_diff = float(np.std(boot[:, 1] - boot[:, 0]))
     win, dx, gn, ge, gg, norm = _shapes(per, x, h)

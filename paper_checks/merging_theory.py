@@ -12,7 +12,9 @@ and 1 - 2/e merges, with (e - 1)/(e - 2) chains at a merge.  Two things are chec
   network in the same confined layer and in Figure 4's box under a point load: measured
   deviations, with the errors of both;
 * the equation's two solutions against each other in a thinner layer: the DSMC (over runs
-  on independent fields) and the deterministic solver (``numerics.transport.merging``).
+  on independent fields) and the deterministic solver (``numerics.transport.merging``);
+* the kind of large-scale response (elastic-like, hyperbolic or diffusive) the mean field's
+  point load shows, from its width exponent and its shape against depth (measured, not derived).
 """
 from __future__ import annotations
 
@@ -27,7 +29,7 @@ from chainsplit.theory import merging
 
 from . import fig5_width
 from . import frozen_confined as fc_check
-from .common import Check, plt, power_law_fit, save, stamp
+from .common import Check, elastic, plt, power_law_fit, save, stamp
 from .simulations import Context
 
 SEED = 4500
@@ -199,7 +201,7 @@ def run(ctx: Context) -> list[Check]:
     _figure(ctx, fd, mf.data, exact.data, rho, lam, derived, n_frozen, n_mf)
     for c in checks:
         c.figures = [ctx.out / "merging_theory.png"]
-    return checks + [_widths(ctx, quick)]
+    return checks + _widths(ctx, quick)
 
 
 #: the width of the response under a point load in Figure 5's box: the frozen network's
@@ -220,7 +222,85 @@ def _slopes_say(diff: float, err: float) -> str:
     return "The mean field spreads more slowly than the frozen network."
 
 
-def _widths(ctx: Context, quick: bool) -> Check:
+def _peakedness(per: np.ndarray, x: np.ndarray, h: float) -> float:
+    """The mean bottom profile's level near the load (``|x| < h/4``) over its level on the
+    flanks (``h/4 <= |x| < 3h/4``): above 1 a single peak at the load (as G_e), below 1 two
+    peaks off the centre (a wave-like, hyperbolic response)."""
+    g = per.mean(axis=0) if per.ndim == 2 else per
+    centre, flank = np.abs(x) < 0.25 * h, (np.abs(x) >= 0.25 * h) & (np.abs(x) < 0.75 * h)
+    return float(g[centre].mean() / g[flank].mean())
+
+
+def _peakedness_with_error(per: np.ndarray, x: np.ndarray, h: float, rng: np.random.Generator) -> tuple[float, float]:
+    """:func:`_peakedness` of the samples ``per`` and its bootstrap error (200 resamplings)."""
+    boot = [_peakedness(per[rng.integers(0, per.shape[0], per.shape[0])], x, h) for _ in range(200)]
+    return _peakedness(per, x, h), float(np.std(boot))
+
+
+def _character(runs: dict, h: float, slopes: dict, trend: dict) -> Check:
+    """What kind of large-scale equation the mean field's point-load response follows,
+    from numbers measured on its solutions: the width's exponent on |x| < 1.5 h (1 for an
+    elastic or a hyperbolic response, 1/2 for a diffusive one), and at the deepest
+    self-consistent h whether the profile has one peak at the load or two off it, and
+    whether it is closer to G_e than to the Gaussian of its width; the frozen network's
+    numbers beside it.  The load is Figure 5's two chains at +-30 deg from one point: an
+    elastic medium feels only their resultant (a vertical point force, whose response G_e
+    has one peak), so two peaks are the chains' directions remembered, as a hyperbolic
+    (wave-like) equation carries them.  ``trend``: per model, (h, centre over flanks, its
+    error) at every h, the deepest (``h``) last, to show whether that memory fades with depth."""
+    x = next(iter(runs.values())).profile()["x"]
+    rng = np.random.default_rng(77)
+    got = {}
+    for name, r in runs.items():
+        per = r.bottom_samples()
+        d = fig5_width.shape_distances(per, x, h)
+        bd = np.array([fig5_width.shape_distances(per[rng.integers(0, per.shape[0], per.shape[0])], x, h)
+                       for _ in range(200)])
+        # (centre over flanks and its error at h, from the trend; the shape distances)
+        got[name] = trend[name][-1][1:] + (d[1] - d[0], float(np.std(bd[:, 1] - bd[:, 0])), d)
+    p_e = _peakedness(elastic(x, h), x, h)
+    s_, e_ = slopes["mean field"]
+    p_, ep, margin, em_, d = got["mean field"]
+    spread = ("diffusive (width ~ h^1/2)" if abs(s_ - 0.5) < 3 * e_ else
+              "ballistic (width ~ h)" if abs(s_ - 1.0) < 3 * e_ else f"neither h nor h^1/2 (slope {s_:.3f})")
+    peaks = ("one peak at the load" if p_ - 1 > 3 * ep else "two peaks off the load" if 1 - p_ > 3 * ep
+             else "undecided between one and two peaks")
+    near = ("closer to G_e than to the Gaussian" if margin > 3 * em_ else
+            "closer to the Gaussian than to G_e" if margin < -3 * em_ else "as close to G_e as to the Gaussian")
+    if spread.startswith("ballistic") and peaks == "one peak at the load" and near.startswith("closer to G_e"):
+        verdict = "elastic-like"
+    elif spread.startswith("ballistic") and peaks == "two peaks off the load":
+        # two peaks that fade with depth are the load's directions not yet forgotten
+        (_, v1, e1), (_, v2, e2) = trend["mean field"][-2:]
+        fading = v2 - v1 > 3 * math.hypot(e1, e2)
+        verdict = ("undecided: two peaks, but fading with depth (centre over flanks rising by more than 3 errors "
+                   "between the two deepest h), so not yet the large-scale limit" if fading else
+                   "hyperbolic (wave-like)")
+    elif spread.startswith("diffusive"):
+        verdict = "diffusive"
+    else:
+        verdict = "undecided"
+    fz = got["frozen"]
+    return Check(
+        "mean-field equation: the large-scale character of its point-load response (elastic, hyperbolic or "
+        "diffusive), measured", "(issue: the nonlinear equation's hydrodynamic limit)", "", p_, ep, "MEASURED",
+        "width exponent within 3 errors of 1 (ballistic) or 1/2 (diffusive); centre over flanks (|x| < h/4 "
+        "against h/4-3h/4) above 1 by 3 errors: one peak, below: two; L1(Gaussian) - L1(G_e) beyond 3 errors; "
+        "elastic-like = ballistic, one peak and closer to G_e; hyperbolic = ballistic with two peaks",
+        f"{verdict}: width exponent on |x| < {fig5_width.DEEP_WINDOW:g} h {s_:.3f} +- {e_:.3f}, {spread}; at "
+        f"h = {h:g} centre over flanks {p_:.3f} +- {ep:.3f} ({peaks}; G_e has {p_e:.3f}), L1 to G_e {d[0]:.3f} "
+        f"and to the Gaussian {d[1]:.3f} ({near}, margin {margin:+.3f} +- {em_:.3f}). The frozen network at the "
+        f"same h: width exponent {slopes['frozen'][0]:.3f} +- {slopes['frozen'][1]:.3f}, centre over flanks "
+        f"{fz[0]:.3f} +- {fz[1]:.3f}, L1 to G_e {fz[4][0]:.3f}, to the Gaussian {fz[4][1]:.3f}. Centre over flanks "
+        f"against h: " + "; ".join(f"{k} " + ", ".join(f"{hh:g}: {v:.3f} +- {e:.3f}" for hh, v, e in t)
+                                   for k, t in trend.items())
+        + ". The load is two chains at +-30 deg from one point: an elastic medium feels only their vertical "
+        "resultant (one peak, as G_e), so two peaks are the chains' directions carried to depth. Errors: bootstrap "
+        "over samples (one field for the mean field). This classifies the response; it derives no equation",
+        derived="")
+
+
+def _widths(ctx: Context, quick: bool) -> list[Check]:
     """The rms width of the bottom profile against h, frozen network against mean field,
     with their power-law slopes (Figure 5's window and fit) over the heights where the
     mean field is known to be self-consistent (its run's ``field_self_consistent``)."""
@@ -248,6 +328,14 @@ def _widths(ctx: Context, quick: bool) -> Check:
                 for n, over in ((n_frozen, ()), (n_mf, MF_POINT))]
         (cf, cef), (cm, cem) = (power_law_fit(h[ok], np.array([r[1] for r in c])[ok],
                                               np.array([r[2] for r in c])[ok])[:2] for c in core)
+        deepest = int(np.flatnonzero(ok)[-1])
+        x_ = fz[0][3].profile()["x"]
+        rng_ = np.random.default_rng(78)
+        trend = {k: [(float(hh),) + _peakedness_with_error(r[3].bottom_samples(), x_, hh, rng_)
+                     for hh, r, keep in zip(h, rows, ok) if keep] for k, rows in (("frozen", fz), ("mean field", mf))}
+        character = _character({"frozen": fz[deepest][3], "mean field": mf[deepest][3]}, float(h[deepest]),
+                               {"frozen": (cf, cef), "mean field": (cm, cem)}, trend)
+        character.figures = [ctx.out / "merging_theory_width.png"]
         fit = (f"slopes over h = {', '.join(f'{v:g}' for v in h[ok])} (the mean field self-consistent): frozen "
                f"{sf:.3f} +- {sef:.3f}, mean field {sm:.3f} +- {sem:.3f}, difference {sm - sf:+.3f} +- "
                f"{math.hypot(sef, sem):.3f}. " + _slopes_say(sm - sf, math.hypot(sef, sem))
@@ -256,6 +344,7 @@ def _widths(ctx: Context, quick: bool) -> Check:
     else:
         sf = sef = sm = sem = float("nan")
         fit = "fewer than two heights with a self-consistent mean field: no slope."
+        character = None
     left = [f"{v:g}" for v, k in zip(hs, ok) if not k]
     p = plt()
     fig, ax = p.subplots(figsize=(5.2, 4))
@@ -274,7 +363,7 @@ def _widths(ctx: Context, quick: bool) -> Check:
           f"128 samples a row measurement, {DAMPED_SAYS}")
     fig.tight_layout()
     save(fig, ctx.out / "merging_theory_width.png")
-    return Check(
+    return [c for c in (character,) if c is not None] + [Check(
         "merging theory: width of the response against h under a point load (2w = 2400), frozen against mean field",
         "(the frozen network's width grows like h)", "", sm, sem, "MEASURED",
         "measured: the mean field's slope (this column) against the frozen network's over the same heights, both "
@@ -283,7 +372,7 @@ def _widths(ctx: Context, quick: bool) -> Check:
         "fitted",
         f"{fit} Widths: {table}. The mean field's errors are its samples' on one field (a field's own sampling "
         f"error is not in them)" + (f"; not fitted: h = {', '.join(left)}" if left else ""),
-        figures=[ctx.out / "merging_theory_width.png"])
+        figures=[ctx.out / "merging_theory_width.png"])]
 
 
 def _figure(ctx, fd, md, xd, rho, lam, derived, n_frozen, n_mf) -> None:
