@@ -64,7 +64,7 @@ def _shapes(per: np.ndarray, x: np.ndarray, h: float):
 
 def shape_distances(per: np.ndarray, x: np.ndarray, h: float) -> tuple[float, float]:
     """L1 distances of the mean bottom profile of ``per`` to G_e and to the Gaussian of the
-    same rms width, all three normalized on |x| <= 3h."""
+    same rms width, all three normalized on ``|x| <= 3h``."""
     _, dx, gn, ge, gg, _ = _shapes(per, x, h)
     return float(np.sum(np.abs(gn - ge)) * dx), float(np.sum(np.abs(gn - gg)) * dx)
 

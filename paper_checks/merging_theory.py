@@ -239,7 +239,7 @@ def _peakedness_with_error(per: np.ndarray, x: np.ndarray, h: float, rng: np.ran
 
 def _character(runs: dict, h: float, slopes: dict, trend: dict) -> Check:
     """What kind of large-scale equation the mean field's point-load response follows,
-    from numbers measured on its solutions: the width's exponent on |x| < 1.5 h (1 for an
+    from numbers measured on its solutions: the width's exponent on ``|x| < 1.5 h`` (1 for an
     elastic or a hyperbolic response, 1/2 for a diffusive one), and at the deepest
     self-consistent h whether the profile has one peak at the load or two off it, and
     whether it is closer to G_e than to the Gaussian of its width; the frozen network's
