@@ -42,6 +42,22 @@ def _exponent(per: dict) -> float:
     return float(np.polyfit(np.log(list(per)), np.log(list(per.values())), 1)[0])
 
 
+def _cost_by_size(label: str, scene: str, heights, widths, h_for_widths: float, samples) -> dict:
+    """Seconds per sample of a shipped scene against h (at its own width) and against 2w
+    (at ``h_for_widths``), with the fitted exponents; ``samples(size)`` samples each."""
+    out = {}
+    for var, key, values in (("h", "geometry.height", heights), ("2w", "geometry.width", widths)):
+        fixed = [f"geometry.height={h_for_widths}"] if var == "2w" else []
+        per = {}
+        for v in values:
+            k = samples(v)
+            t, _ = _timed(load(scene, fixed + [f"{key}={v}", "tallies.fields=false"]), k, repeats=1)
+            per[v] = t / k
+        out[f"{label}_seconds_per_sample_by_{var}"] = per
+        out[f"{label}_cost_exponent_in_{var}"] = _exponent(per)
+    return out
+
+
 def scaling(quick: bool = False) -> dict:
     """Cost per sample against h and 2w for both engines (each over a factor 8), and the
     parallel efficiency from 1 to 2 workers (t_1 / (2 t_2), 1 is perfect)."""
@@ -128,32 +144,14 @@ def mc_bench(quick: bool = False) -> dict:
     out["frozen_h200_depth_order_seconds_per_sample"] = t / 16
     # periodic sides (the confined-frozen scene, 30 deg): cost against h at 2w = 500 and
     # against 2w at h = 100, with the fitted exponents (each over a factor 8)
-    for label, key, values in (("h", "geometry.height", (50, 100, 200, 400)),
-                               ("2w", "geometry.width", (125, 250, 500, 1000))):
-        fixed = ["geometry.height=100"] if label == "2w" else []
-        per = {}
-        for v in values:
-            sc = load("confined-frozen", fixed + [f"{key}={v}", "tallies.fields=false"])
-            t, r = _timed(sc, 8, repeats=1)
-            per[v] = t / 8
-        out[f"periodic_frozen_seconds_per_sample_by_{label}"] = per
-        out[f"periodic_frozen_cost_exponent_in_{label}"] = float(
-            np.polyfit(np.log(list(per)), np.log(list(per.values())), 1)[0])
+    out.update(_cost_by_size("periodic_frozen", "confined-frozen", (50, 100, 200, 400), (125, 250, 500, 1000),
+                             100, lambda v: 8))
     # 3-D frozen (the frozen3d scene, periodic in x and y): cost against h at 2w = 100 and
-    # against 2w at h = 50, each over a factor 8 (compiled once, outside the timing; from
-    # 2w = 50: in a 2w = 25 layer 1 sample of 4 cycles to the work cap)
+    # against 2w at h = 50 (compiled once, outside the timing; from 2w = 50: in a 2w = 25
+    # layer 1 sample of 4 cycles to the work cap)
     run(load("frozen3d", ["geometry.height=25", "geometry.width=50"]), 1, seed=0)
-    for label, key, values in (("h", "geometry.height", (25, 50, 100, 200)),
-                               ("2w", "geometry.width", (50, 100, 200, 400))):
-        fixed = ["geometry.height=50"] if label == "2w" else []
-        per = {}
-        for v in values:
-            sc = load("frozen3d", fixed + [f"{key}={v}", "tallies.fields=false"])
-            k = 2 if v >= 200 else 4
-            t, r = _timed(sc, k, repeats=1)
-            per[v] = t / k
-        out[f"frozen3d_seconds_per_sample_by_{label}"] = per
-        out[f"frozen3d_cost_exponent_in_{label}"] = _exponent(per)
+    out.update(_cost_by_size("frozen3d", "frozen3d", (25, 50, 100, 200), (50, 100, 200, 400), 50,
+                             lambda v: 2 if v >= 200 else 4))
     if not quick:
         # the paper's Figure 4 workload itself: h = 400, 1000 samples, 2 workers
         t, r = _timed(load("fig4"), 1000, workers=2, repeats=1)
