@@ -158,7 +158,8 @@ def _layer(ctx: Context, ax, sc, law: str, theta: str, h: float, n: int, seed: i
     lam = sc.mean_free_path
     r = ctx.runs.run(sc, n, seed, workers=2)
     sm = r.summary()
-    nu = float(confined_ratio(law, theta, dim))
+    # the derived confined ratio sigma_xx/sigma_zz: nu in 2-D, nu / (1 - nu) in 3-D
+    k0 = float(confined_ratio(law, theta, dim))
     z = (np.arange(SLABS) + 0.5) * h / SLABS
     rows = settled_rows(r)
     per_row = [ratio_of_means(rows[:, 0, i], rows[:, 1, i]) for i in range(SLABS)]
@@ -179,9 +180,9 @@ def _layer(ctx: Context, ax, sc, law: str, theta: str, h: float, n: int, seed: i
                 label=f"exact linear transport, annealed medium (k = {ex.k:.3f})")
     except SupercriticalError as e:
         ex_txt = f"the annealed medium is supercritical at this depth ({e})"
-    label = f"derived confined ratio = {nu:.3f}"
+    label = f"derived confined ratio = {k0:.3f}"
     if label not in ax.get_legend_handles_labels()[1]:   # one dashed line per value
-        ax.axhline(nu, color=line[0].get_color(), ls="--", lw=0.8, label=label)
+        ax.axhline(k0, color=line[0].get_color(), ls="--", lw=0.8, label=label)
     where = ", ".join(f"{lo:.1f}-{hi:.1f} h: {m:.4f} +- {e:.4f}" for (lo, hi), (m, e) in zip(WINDOWS, win))
     deep = abs(win[1, 0] - win[2, 0]) / math.hypot(win[1, 1], win[2, 1])
     found = (f"a plateau at {win[1, 0]:.4f} +- {win[1, 1]:.4f}" if plateau else
@@ -193,11 +194,11 @@ def _layer(ctx: Context, ax, sc, law: str, theta: str, h: float, n: int, seed: i
              f"force reaching the bottom {sm['walls_mean_force']['bottom'][-1]:.4f} of the load")
     if dim == 2:
         layer = "Periodic 2w = 500, uniform load (a comb 4 apart)"
-        what, derived = "against nu", f"{nu:.4f} (derived nu = confined ratio in 2-D)"
+        what, derived = "against nu", f"{k0:.4f} (derived nu = confined ratio in 2-D)"
     else:
         layer = (f"3-D: spheres, periodic sides 2w = {sc.geometry.width:g} in x and y, uniform load (a square "
                  f"lattice 4 apart)")
-        what, derived = "against the D = 3 theory", f"{nu:.4f} (derived nu/(1 - nu) in 3-D, nu = {nu / (1 + nu):.4f})"
+        what, derived = "against the D = 3 theory", f"{k0:.4f} (derived nu/(1 - nu) in 3-D, nu = {k0 / (1 + k0):.4f})"
     checks = [Check(
         f"frozen network{', 3-D' if dim == 3 else ''}, confined layer: sigma_xx/sigma_zz {what} ({law}, {theta}, "
         f"h={h:g})",
@@ -206,7 +207,7 @@ def _layer(ctx: Context, ax, sc, law: str, theta: str, h: float, n: int, seed: i
         "MEASURED",
         "plateau if the three depth windows agree within 3 combined standard errors; the mid-layer ratio "
         "against the derived confined ratio is a measured deviation",
-        f"{found}; windows {where}; mid-layer minus the derived ratio {mid.mean - nu:+.4f} ({(mid.mean - nu) / nu:+.0%}); "
+        f"{found}; windows {where}; mid-layer minus the derived ratio {mid.mean - k0:+.4f} ({(mid.mean - k0) / k0:+.0%}); "
         f"{ex_txt}. {layer}, h = {h:g} = {h / lam:.1f} lambda, "
         f"cutoff {sc.effects.cutoff:g}, FIFO settle (work cap {sc.effects.max_events:,} updates), {n} samples (seed "
         f"{seed}), {sm.get('unsettled', 0)} unsettled "

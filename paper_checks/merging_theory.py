@@ -237,7 +237,7 @@ def _peakedness_with_error(per: np.ndarray, x: np.ndarray, h: float, rng: np.ran
     return _peakedness(per, x, h), float(np.std(boot))
 
 
-def _character(runs: dict, h: float, slopes: dict, trend: dict) -> Check:
+def _character(runs: dict, x: np.ndarray, h: float, slopes: dict, trend: dict) -> Check:
     """What kind of large-scale equation the mean field's point-load response follows,
     from numbers measured on its solutions: the width's exponent on ``|x| < 1.5 h`` (1 for an
     elastic or a hyperbolic response, 1/2 for a diffusive one), and at the deepest
@@ -246,9 +246,9 @@ def _character(runs: dict, h: float, slopes: dict, trend: dict) -> Check:
     numbers beside it.  The load is Figure 5's two chains at +-30 deg from one point: an
     elastic medium feels only their resultant (a vertical point force, whose response G_e
     has one peak), so two peaks are the chains' directions remembered, as a hyperbolic
-    (wave-like) equation carries them.  ``trend``: per model, (h, centre over flanks, its
-    error) at every h, the deepest (``h``) last, to show whether that memory fades with depth."""
-    x = next(iter(runs.values())).profile()["x"]
+    (wave-like) equation carries them.  ``x``: the bottom bins' centres.  ``trend``: per
+    model, (h, centre over flanks, its error) at every h, the deepest (``h``) last, to show
+    whether that memory fades with depth."""
     rng = np.random.default_rng(77)
     got = {}
     for name, r in runs.items():
@@ -333,7 +333,7 @@ def _widths(ctx: Context, quick: bool) -> list[Check]:
         rng_ = np.random.default_rng(78)
         trend = {k: [(float(hh),) + _peakedness_with_error(r[3].bottom_samples(), x_, hh, rng_)
                      for hh, r, keep in zip(h, rows, ok) if keep] for k, rows in (("frozen", fz), ("mean field", mf))}
-        character = _character({"frozen": fz[deepest][3], "mean field": mf[deepest][3]}, float(h[deepest]),
+        character = _character({"frozen": fz[deepest][3], "mean field": mf[deepest][3]}, x_, float(h[deepest]),
                                {"frozen": (cf, cef), "mean field": (cm, cem)}, trend)
         character.figures = [ctx.out / "merging_theory_width.png"]
         fit = (f"slopes over h = {', '.join(f'{v:g}' for v in h[ok])} (the mean field self-consistent): frozen "
