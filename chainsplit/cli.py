@@ -329,8 +329,12 @@ def cmd_transport(args) -> int:
 
 
 def _transport_mean_field(scene, args) -> int:
-    """The nonlinear mean-field equation, solved deterministically (laterally uniform layer)."""
+    """The nonlinear mean-field equation, solved deterministically: the laterally uniform
+    layer (periodic sides, uniform load), or the 2-D box under the scene's source."""
     from chainsplit.numerics.transport.merging import MergeGrid, solve_scene, solve_scene_extrapolated
+    from chainsplit.numerics.transport.solve import is_slab
+    if not is_slab(scene) and scene.geometry.dim == 2:
+        return _transport_mean_field_box(scene, args)
     if args.cells is not None:
         raise UsageError("--cells is for the linear solver; the mean-field solver's depth cells are lambda/4 "
                          "(--angles sets its number of angles, an odd integer >= 9)")
@@ -362,6 +366,34 @@ def _transport_mean_field(scene, args) -> int:
         for key in ("stress_ratio_mid", "bottom_integral"):
             e = ext[key]
             print(f"  {key} extrapolated from {angles} angles: {e.value:.6g} +- {e.error:.2g} (order {e.order:.2f})")
+    return 0
+
+
+def _transport_mean_field_box(scene, args) -> int:
+    """The mean-field equation in a 2-D box (``numerics.transport.merging_box``)."""
+    from dataclasses import replace
+
+    from chainsplit.numerics.transport.merging_box import BOX_GRID, solve_scene_box
+    if args.cells is not None or getattr(args, "extrapolate", False):
+        raise UsageError("--cells and --extrapolate are not for the mean-field box solver (its cells are lambda/2 "
+                         "each way; --angles sets its number of angles, an odd integer >= 9)")
+    try:
+        grid = BOX_GRID if args.angles is None else replace(BOX_GRID, n_theta=args.angles)
+        res = solve_scene_box(scene, grid)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    rec = res.summary()
+    if args.json:
+        print(json.dumps(rec, indent=2))
+        return 0
+    print(f"scene {scene.name}: mean-field equation solved deterministically in its box ({res.z.size} rows x "
+          f"{res.x.size} columns, {res.passes} passes) in {res.seconds:.1f} s")
+    if not res.converged:
+        print(f"  NOT CONVERGED after {res.passes} passes: last change of mu {res.change:.2g}, forces leaving "
+              f"within an estimated {res.force_error:.2g} of their limit")
+    print(f"  forces leaving per unit load (z): bottom {res.bottom_integral:.5g}, sides {res.side_force:.3g}, top "
+          f"{res.top_force:.3g}, dropped {res.dropped_force:.3g}; rms width of the bottom profile on |x| < 3h "
+          f"{res.width():.4g}; largest mu {res.mu.max():.3f}")
     return 0
 
 

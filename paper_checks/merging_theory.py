@@ -201,7 +201,7 @@ def run(ctx: Context) -> list[Check]:
     _figure(ctx, fd, mf.data, exact.data, rho, lam, derived, n_frozen, n_mf)
     for c in checks:
         c.figures = [ctx.out / "merging_theory.png"]
-    return checks + _widths(ctx, quick)
+    return checks + _widths(ctx, quick) + ([] if quick else _box(ctx))
 
 
 #: the width of the response under a point load in Figure 5's box: the frozen network's
@@ -493,3 +493,94 @@ def _deterministic(ctx: Context, quick: bool) -> list[Check]:
             f"{sum(x.seconds for x in sols):.0f} s in all",
             derived=f"{v:.4f} (deterministic solution)"))
     return checks
+
+
+#: the mean-field equation in Figure 5's box solved deterministically (full run only), on
+#: the box's default grid with columns half the bottom tally's bins, against the DSMC runs
+#: of the width comparison; the grid's error is the change from columns as wide as the
+#: bins (the columns are the main error under a point load: its two peaks are a few
+#: columns apart).  About 2.5 and 1.5 min on this machine's 2 cores.  Deeper boxes are
+#: measured in docs/physics.md §9 (minutes to an hour each)
+BOX_HEIGHTS = (50,)
+
+
+def _box(ctx: Context) -> list[Check]:
+    """The deterministic box solution against the DSMC under Figure 5's point load: bottom
+    integral, rms width on ``|x| <= 3h`` and centre over flanks, each with the DSMC's error
+    (bootstrap over its samples, one field; for the bottom integral also its field's
+    force error, the exchange) and the grid's (the change from columns twice as wide)."""
+    from dataclasses import asdict
+
+    from chainsplit.numerics.transport.merging_box import BOX_GRID, solve_scene_box
+    n_mf = 256
+    rows = fig5_width.widths_of(ctx, BOX_HEIGHTS, n_mf, MF_POINT)
+    rng = np.random.default_rng(81)
+
+    def solve(sc, dx):
+        params = {"scene": sc.to_dict(), "grid": asdict(BOX_GRID), "dx": dx}
+        return ctx.runs.solved("mean-field-box", params, lambda: solve_scene_box(
+            sc, BOX_GRID, dx_over_lambda=dx / sc.mean_free_path))
+
+    def values(b, h):
+        return {"bottom integral": b.bottom_integral, "rms width on |x| <= 3h": b.width(),
+                "centre over flanks": _peakedness(b.bottom, b.x, h)}
+
+    checks, sols = [], []
+    for h, w_mc, w_err, r in rows:
+        x, per = r.profile()["x"], r.bottom_samples()
+        bins = float(x[1] - x[0])
+        b, coarse = solve(r.scene, bins / 2), solve(r.scene, bins)
+        sols.append(b)
+        det, cv = values(b, h), values(coarse, h)
+        bi, sm = r.bottom_integral(), r.summary()
+        exch = abs(sm["exchange_mean"][1]) + sm["exchange_mean_error"][1]
+        p_mc, p_err = _peakedness_with_error(per, x, h, rng)
+        mc = {"bottom integral": (bi.mean, math.hypot(bi.error, exch)), "rms width on |x| <= 3h": (w_mc, w_err),
+              "centre over flanks": (p_mc, p_err)}
+        for key, v in det.items():
+            m, se = mc[key]
+            g = abs(v - cv[key])
+            tot = math.hypot(se, g)
+            status = "PASS" if abs(v - m) < 3 * tot else "FAIL"
+            checks.append(Check(
+                f"mean-field equation in Figure 5's box (h = {h:g}): {key}, deterministic against its DSMC",
+                "(issue: the equation solved two ways agrees within the Monte Carlo error)", "", v, g, status,
+                "PASS if /deterministic - DSMC/ < 3 (DSMC error (+) grid error); the DSMC error bootstrapped over "
+                f"its {n_mf} samples on one field (the bottom integral's with the field's force error, the z exchange "
+                f"{sm['exchange_mean'][1]:+.3f} +- {sm['exchange_mean_error'][1]:.3f}, added), the grid error the "
+                f"change from columns of {bins / 2:g} a to {bins:g} a",
+                f"deterministic {v:.4f} (on {bins:g}-a columns {cv[key]:.4f}) against the DSMC's {m:.4f} +- {se:.4f}: "
+                f"difference {v - m:+.4f} +- {tot:.4f}. Grid: {b.z.size} rows x {b.x.size} columns, "
+                f"{BOX_GRID.n_theta} angles, {BOX_GRID.per_decade} force bins a decade; {b.passes} passes "
+                f"(converged: {b.converged}) in {b.seconds:.0f} s; forces leaving per unit load: bottom "
+                f"{b.bottom_integral:.4f}, top {b.top_force:+.4f} (DSMC {sm['walls_mean_force']['top'][1]:+.4f}), "
+                f"sides {b.side_force:.1e}, dropped {b.dropped_force:.1e}; the rest, "
+                f"{1 - b.bottom_integral - b.top_force - b.side_force - b.dropped_force:.4f}, is the grid's loss "
+                "(children shared between angle bins)", derived=""))
+    _box_figure(ctx, rows, sols)
+    for c in checks:
+        c.figures = [ctx.out / "merging_theory_box.png"]
+    return checks
+
+
+def _box_figure(ctx: Context, rows, sols) -> None:
+    p = plt()
+    fig, axes = p.subplots(1, len(rows), figsize=(5 * len(rows), 3.8))
+    for ax, (h, _, _, r), b in zip(np.atleast_1d(axes), rows, sols):
+        x, per = r.profile()["x"], r.bottom_samples()
+        dx = x[1] - x[0]
+        m, e = per.mean(0) / dx, per.std(0, ddof=1) / math.sqrt(per.shape[0]) / dx
+        win = np.abs(x) <= 3 * h
+        ax.fill_between(x[win], (m - e)[win], (m + e)[win], color="C1", alpha=0.35, lw=0,
+                        label=f"DSMC ({per.shape[0]} samples), 1 standard error")
+        ax.plot(b.x[np.abs(b.x) <= 3 * h], b.bottom[np.abs(b.x) <= 3 * h], "k-", lw=1,
+                label=f"deterministic ({b.passes} passes)")
+        ax.plot(x[win], elastic(x[win], h), "b:", lw=0.8, label="G_e")
+        ax.set_xlabel("x (a)")
+        ax.set_ylabel("vertical force through the bottom per unit width")
+        ax.set_title(f"h = {h:g}", fontsize=9)
+        ax.legend(fontsize=7)
+    stamp(fig, f"Figure 5's box (2w = 2400 a), two chains at +-30 deg, {LAW} {THETA}, f_c = 1e-5: the mean-field "
+          f"equation solved deterministically and by its DSMC ({DAMPED_SAYS})")
+    fig.tight_layout()
+    save(fig, ctx.out / "merging_theory_box.png")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import pickle
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -39,6 +40,26 @@ class Runs:
             if self.folder is not None:
                 out = self.folder / f"{scene.name}-{hashlib.sha1(key.encode()).hexdigest()[:12]}"
             self._memo[key] = run(scene, samples, seed=seed, workers=workers, out=out, resume=True)
+        return self._memo[key]
+
+    def solved(self, name: str, params: dict, solve):
+        """A deterministic solution, ``solve()``, of the JSON-able ``params``: made once a
+        session and saved under the folder (``<name>-<hash>.pkl``, the hash of ``params``
+        and the package version), since the mean-field box solver takes minutes."""
+        key = json.dumps([name, params, __version__], sort_keys=True, default=str)
+        if key not in self._memo:
+            path = None if self.folder is None else \
+                self.folder / f"{name}-{hashlib.sha1(key.encode()).hexdigest()[:12]}.pkl"
+            if path is not None and path.exists():
+                obj = pickle.loads(path.read_bytes())
+            else:
+                obj = solve()
+                if path is not None:
+                    path.parent.mkdir(parents=True, exist_ok=True)
+                    tmp = path.with_suffix(".tmp")
+                    tmp.write_bytes(pickle.dumps(obj))
+                    tmp.replace(path)   # whole or absent: a killed session leaves no half file
+            self._memo[key] = obj
         return self._memo[key]
 
     def shipped(self, scene: str, samples: int, overrides: tuple = (), seed: int = BASE_SEED,

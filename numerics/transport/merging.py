@@ -297,38 +297,57 @@ def _births(a, mu, kth, kf, kw, f, tab, per_decade):
     """Births in a cell from its arrivals ``a`` (per width): splits with probability
     exp(-mu), merges for K >= 1.  Returns (births, split defects, merge defects, force
     dropped below the cutoff), per unit width."""
-    nth, nf = a.shape
     tot = a.sum()
-    out = np.zeros((nth, nf))
     if tot <= 0:
-        return out, 0.0, 0.0, 0.0
+        return np.zeros(a.shape), 0.0, 0.0, 0.0
     p0 = math.exp(-mu)
+    out, lost = split_births(a * p0, kth, kf, kw, f, per_decade)
+    merged, merge_defects, lost_m = merge_births(a, mu, tab)
+    return out + merged, tot * p0, merge_defects, lost + lost_m
+
+
+def split_births(src, kth, kf, kw, f, per_decade):
+    """The children of the arrivals ``src`` (..., angles, force bins) that split: shifted
+    by the kernel's integer offsets (periodic in angle; above f_max kept in the top bin,
+    below the grid dropped).  Any leading axes (a row of cells) are carried along.
+    Returns (children, force dropped below the cutoff)."""
+    nf = src.shape[-1]
+    out = np.zeros(src.shape)
     lost = 0.0
-    # splits: shift by the kernel's integer offsets (periodic in angle, dropped below f_c)
-    src = a * p0
     for st, sf, w in zip(kth, kf, kw):
-        moved = np.roll(src, st, axis=0) * w
+        moved = np.roll(src, st, axis=-2) * w
         if sf > 0:
             sf = min(sf, nf - 1)
-            out[:, sf:] += moved[:, :nf - sf]
-            out[:, -1] += moved[:, nf - sf:].sum(axis=1)   # above f_max: kept in the top bin
+            out[..., sf:] += moved[..., :nf - sf]
+            out[..., -1] += moved[..., nf - sf:].sum(axis=-1)   # above f_max: kept in the top bin
         elif sf < 0:
             keep = max(nf + sf, 0)   # a child with a tiny share can fall below the whole grid
             if keep:
-                out[:, :keep] += moved[:, nf - keep:]
-            lost += float(np.sum(moved[:, :nf - keep] * f[None, :nf - keep])) * 10 ** (sf / per_decade)
+                out[..., :keep] += moved[..., nf - keep:]
+            lost += float(np.sum(moved[..., :nf - keep] * f[:nf - keep])) * 10 ** (sf / per_decade)
         else:
             out += moved
-    split_defects = tot * p0
-    # merges: the carrier plus k partners, all from the cell's arrivals
+    return out, lost
+
+
+def merge_births(a, mu, tab, prune: float = 1e-10):
+    """The chains leaving the merging defects of a cell with arrivals ``a`` (angles, force
+    bins) and mean arrivals ``mu`` per defect: K >= 1 other arrivals with probability
+    P(K = k), the arrival the carrier with probability 1/(k + 1), the merged chain the
+    resultant of k + 1 arrivals (the (k + 1)-fold convolution of the cell's arrival
+    distribution); partner bins holding less than ``prune`` of the arrivals are left out.
+    Returns (births, merge defects, force dropped below the cutoff)."""
+    nth, nf = a.shape
+    tot = a.sum()
+    out = np.zeros((nth, nf))
     pbar = a / tot
-    idx = np.flatnonzero(pbar.ravel() > 1e-10)   # partners below 1e-10 of the arrivals: left out
+    idx = np.flatnonzero(pbar.ravel() > prune)
     pw = pbar.ravel()[idx]
     conv = pbar.ravel().copy()
-    merge_defects = 0.0
+    merge_defects = lost = 0.0
     k = 0
-    pk = p0
-    tail = 1.0 - p0
+    pk = math.exp(-mu)
+    tail = 1.0 - pk
     while tail > 1e-6:
         k += 1
         pk *= mu / k
@@ -339,7 +358,7 @@ def _births(a, mu, kth, kf, kw, f, tab, per_decade):
         lost += share * dl
         merge_defects += share
         conv /= max(conv.sum(), 1e-300)
-    return out, split_defects, merge_defects, lost
+    return out, merge_defects, lost
 
 
 #: the columns of a pair table (see :func:`_pair_table`)
@@ -466,13 +485,14 @@ def solve_scene_extrapolated(scene, grid: MergeGrid = MergeGrid()) -> tuple[Merg
 
 def solve_scene(scene, grid: MergeGrid = MergeGrid()) -> MergeSlab:
     """A mean-field scene's laterally uniform layer: periodic sides under a uniform load
-    (the only geometry this solver has; boxes are refused by name)."""
+    (boxes are refused by name: ``merging_box.solve_scene_box`` solves them)."""
     g, src = scene.geometry, scene.source
     if scene.medium.kind != "mean-field":
         raise ValueError(f"medium.kind = {scene.medium.kind!r}: this solver is for the mean-field medium")
     if g.sides != "periodic" or src.kind != "uniform" or g.dim != 2:
         raise ValueError("the mean-field solver handles the laterally uniform layer only: geometry.sides = "
-                         f"'periodic', source.kind = 'uniform', geometry.dim = 2 (got {g.sides!r}, {src.kind!r}, {g.dim})")
+                         f"'periodic', source.kind = 'uniform', geometry.dim = 2 (got {g.sides!r}, {src.kind!r}, {g.dim}); "
+                         "2-D boxes: merging_box.solve_scene_box")
     if scene.effects.small_forces != "cutoff":
         raise ValueError(f"effects.small_forces = {scene.effects.small_forces!r}: the solver's force grid starts "
                          "at the cutoff ('cutoff')")

@@ -53,8 +53,16 @@ def test_transport_of_a_mean_field_layer(capsys):
     assert main(["transport", "confined-mean-field", "--angles", "20"]) == 2
     assert "n_theta = 20" in capsys.readouterr().err
     assert main(["transport", "confined-mean-field", "--cells", "10"]) == 2
-    assert main(["transport", "fig4", "--set", "medium.kind=mean-field"]) == 2
-    assert "laterally uniform layer only" in capsys.readouterr().err
+    # a box (absorbing sides, a point load) goes to the box solver: a thin, narrow one here
+    assert main(["transport", "fig4", "--set", "medium.kind=mean-field", "--set", "geometry.height=20", "--set",
+                 "geometry.width=60", "--angles", "15", "--json"]) == 0
+    box = json.loads(capsys.readouterr().out)
+    assert box["solver"].startswith("mean-field box") and box["converged"]
+    assert len(box["bottom_profile"]) == len(box["x"]) and box["side_force_z"] > 0
+    assert box["bottom_integral"] + box["side_force_z"] + box["top_force_z"] + box["dropped_force"] == \
+        pytest.approx(1.0, abs=0.03)
+    assert main(["transport", "fig4", "--set", "medium.kind=mean-field", "--cells", "10"]) == 2
+    assert "--cells" in capsys.readouterr().err
     # --extrapolate: 9, 17 and 33 angles, the order measured, each grid's values recorded
     assert main(["transport", "confined-mean-field", "--set", "geometry.height=10", "--angles", "9",
                  "--extrapolate", "--json"]) == 0
