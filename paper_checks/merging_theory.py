@@ -499,8 +499,10 @@ def _deterministic(ctx: Context, quick: bool) -> list[Check]:
 #: the box's default grid with columns half the bottom tally's bins, against the DSMC runs
 #: of the width comparison; the grid's error is the change from columns as wide as the
 #: bins (the columns are the main error under a point load: its two peaks are a few
-#: columns apart).  About 2.5 and 1.5 min on this machine's 2 cores.  Deeper boxes are
-#: measured in docs/physics.md §9 (minutes to an hour each)
+#: columns apart); on 10-a columns also with 61 angles (the angles' error).  The 10-a columns
+#: take 88 s on this machine's 2 cores (idle), with 61 angles 143 s, the 5-a ones 223 s on the
+#: machine shared with another job.  Deeper boxes are measured in
+#: docs/physics.md §9 (8 to 20 min each)
 BOX_HEIGHTS = (50,)
 
 
@@ -508,18 +510,19 @@ def _box(ctx: Context) -> list[Check]:
     """The deterministic box solution against the DSMC under Figure 5's point load: bottom
     integral, rms width on ``|x| <= 3h`` and centre over flanks, each with the DSMC's error
     (bootstrap over its samples, one field; for the bottom integral also its field's
-    force error, the exchange) and the grid's (the change from columns twice as wide)."""
-    from dataclasses import asdict
+    force error, the exchange) and the grid's (the change from columns twice as wide, and
+    on those the change from doubled angles)."""
+    from dataclasses import asdict, replace
 
     from chainsplit.numerics.transport.merging_box import BOX_GRID, solve_scene_box
     n_mf = 256
     rows = fig5_width.widths_of(ctx, BOX_HEIGHTS, n_mf, MF_POINT)
     rng = np.random.default_rng(81)
 
-    def solve(sc, dx):
-        params = {"scene": sc.to_dict(), "grid": asdict(BOX_GRID), "dx": dx}
+    def solve(sc, dx, grid=BOX_GRID):
+        params = {"scene": sc.to_dict(), "grid": asdict(grid), "dx": dx}
         return ctx.runs.solved("mean-field-box", params, lambda: solve_scene_box(
-            sc, BOX_GRID, dx_over_lambda=dx / sc.mean_free_path))
+            sc, grid, dx_over_lambda=dx / sc.mean_free_path))
 
     def values(b, h):
         return {"bottom integral": b.bottom_integral, "rms width on |x| <= 3h": b.width(),
@@ -530,8 +533,10 @@ def _box(ctx: Context) -> list[Check]:
         x, per = r.profile()["x"], r.bottom_samples()
         bins = float(x[1] - x[0])
         b, coarse = solve(r.scene, bins / 2), solve(r.scene, bins)
+        angles = replace(BOX_GRID, n_theta=2 * BOX_GRID.n_theta - 1)
+        more = solve(r.scene, bins, angles)
         sols.append(b)
-        det, cv = values(b, h), values(coarse, h)
+        det, cv, av = values(b, h), values(coarse, h), values(more, h)
         bi, sm = r.bottom_integral(), r.summary()
         exch = abs(sm["exchange_mean"][1]) + sm["exchange_mean_error"][1]
         p_mc, p_err = _peakedness_with_error(per, x, h, rng)
@@ -539,7 +544,7 @@ def _box(ctx: Context) -> list[Check]:
               "centre over flanks": (p_mc, p_err)}
         for key, v in det.items():
             m, se = mc[key]
-            g = abs(v - cv[key])
+            g = math.hypot(v - cv[key], av[key] - cv[key])
             tot = math.hypot(se, g)
             status = "PASS" if abs(v - m) < 3 * tot else "FAIL"
             checks.append(Check(
@@ -548,8 +553,10 @@ def _box(ctx: Context) -> list[Check]:
                 "PASS if /deterministic - DSMC/ < 3 (DSMC error (+) grid error); the DSMC error bootstrapped over "
                 f"its {n_mf} samples on one field (the bottom integral's with the field's force error, the z exchange "
                 f"{sm['exchange_mean'][1]:+.3f} +- {sm['exchange_mean_error'][1]:.3f}, added), the grid error the "
-                f"change from columns of {bins / 2:g} a to {bins:g} a",
-                f"deterministic {v:.4f} (on {bins:g}-a columns {cv[key]:.4f}) against the DSMC's {m:.4f} +- {se:.4f}: "
+                f"change from columns of {bins / 2:g} a to {bins:g} a (+) the change from {BOX_GRID.n_theta} to "
+                f"{angles.n_theta} angles on {bins:g}-a columns",
+                f"deterministic {v:.4f} (on {bins:g}-a columns {cv[key]:.4f}, and with {angles.n_theta} angles "
+                f"{av[key]:.4f}) against the DSMC's {m:.4f} +- {se:.4f}: "
                 f"difference {v - m:+.4f} +- {tot:.4f}. Grid: {b.z.size} rows x {b.x.size} columns, "
                 f"{BOX_GRID.n_theta} angles, {BOX_GRID.per_decade} force bins a decade; {b.passes} passes "
                 f"(converged: {b.converged}) in {b.seconds:.0f} s; forces leaving per unit load: bottom "

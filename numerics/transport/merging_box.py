@@ -45,7 +45,7 @@ import numpy as np
 from ..jit import kernel
 from .merging import INNER, MergeGrid, _pair_table, _remaining, _split_kernel, merge_births, split_births
 
-__all__ = ["BOX_GRID", "MergeBox", "solve_merging_box", "solve_scene_box"]
+__all__ = ["BOX_GRID", "Beam", "MergeBox", "solve_merging_box", "solve_scene_box"]
 
 #: flights are followed to this many mean free paths (exp(-40) of the chains fly further)
 REACH = 40.0
@@ -177,7 +177,7 @@ def _tables(theta: np.ndarray, dx: float, dz: float, lam: float):
         wts = np.zeros((len(items), width))
         nk = np.zeros(len(items), np.int64)
         for i, (_, w) in enumerate(items):
-            w = np.where(w > 1e-14 * w.max(), w, 0.0) if w.size else w
+            w = np.where(w > 1e-14 * w.max(), w, 0.0)
             wts[i, :w.size] = w
             nk[i] = w.size
         out.append((lo, wts, nk))
@@ -282,8 +282,7 @@ def solve_merging_box(law, theta_max: float, height: float, width: float, lam: f
     dz, dx = height / nz, width / nx
     c = np.cos(theta)
     down = c > 0
-    tables = _tables(theta, dx, dz, lam)
-    enter_arr, enter_exit, born_arr, born_exit = tables
+    enter_arr, enter_exit, born_arr, born_exit = _tables(theta, dx, dz, lam)
     kth, kf, kw = _split_kernel(law, theta_max, grid, dth)
     tab = _pair_table(nth, f, lf0, pd)
     fz = c[:, None] * f[None, :]
