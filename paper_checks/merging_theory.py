@@ -499,9 +499,8 @@ def _deterministic(ctx: Context, quick: bool) -> list[Check]:
 #: the box's default grid with columns half the bottom tally's bins, against the DSMC runs
 #: of the width comparison; the grid's error is the change from columns as wide as the
 #: bins (the columns are the main error under a point load: its two peaks are a few
-#: columns apart); on 10-a columns also with 61 angles (the angles' error).  The 10-a columns
-#: take 88 s on this machine's 2 cores (idle), with 61 angles 143 s, the 5-a ones 223 s on the
-#: machine shared with another job.  Deeper boxes are measured in
+#: columns apart); on 10-a columns also with 61 angles (the angles' error).  On this
+#: machine's 2 cores, idle: 40 s (10-a columns), 143 s (61 angles), 74 s (5-a columns).  Deeper boxes are measured in
 #: docs/physics.md §9 (8 to 20 min each)
 BOX_HEIGHTS = (50,)
 
