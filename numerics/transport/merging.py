@@ -177,15 +177,8 @@ def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: fl
     force leaving from its limit (per unit of the load), below which the passes end;
     max_passes : int >= 1
     """
-    for name, v in (("height", height), ("lam", lam), ("rho", rho), ("spacing", spacing),
-                    ("chain_force", chain_force)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise ValueError(f"{name} = {v!r} is not allowed: a finite number > 0")
-    for name, v in (("tol", tol), ("tol_force", tol_force)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise ValueError(f"{name} = {v!r} is not allowed: a finite number > 0")
-    if isinstance(max_passes, bool) or not isinstance(max_passes, int) or max_passes < 1:
-        raise ValueError(f"max_passes = {max_passes!r} is not allowed: an integer >= 1")
+    check_passes({"height": height, "lam": lam, "rho": rho, "spacing": spacing, "chain_force": chain_force,
+                  "tol": tol, "tol_force": tol_force}, max_passes)
     if not 0 < cutoff < chain_force:
         raise ValueError(f"cutoff = {cutoff!r} is not allowed: in (0, chain_force = {chain_force})")
     if not chain_force < grid.f_max:
@@ -194,12 +187,8 @@ def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: fl
     nth = grid.n_theta
     dth = 2 * math.pi / nth
     theta = -math.pi + (np.arange(nth) + 0.5) * dth
-    # the grid's lowest edge within half a bin of the cutoff, so that the load's chain
-    # force is a bin centre (bin j0)
-    j0 = int(round((math.log10(chain_force / cutoff)) * grid.per_decade - 0.5))
-    lf0 = math.log10(chain_force) - (j0 + 0.5) / grid.per_decade
-    nf = int(math.ceil(grid.per_decade * (math.log10(grid.f_max) - lf0)))
-    f = 10 ** (lf0 + (np.arange(nf) + 0.5) / grid.per_decade)
+    j0, lf0, f = force_bins(grid, chain_force, cutoff)
+    nf = f.size
     nz = max(2, int(round(height / (grid.dz_over_lambda * lam))))
     dz = height / nz
     c = np.cos(theta)
@@ -277,6 +266,35 @@ def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: fl
                      top_force=top_f, dropped_force=dropped_f, passes=passes,
                      change=change, seconds=time.perf_counter() - t0, history=tuple(history),
                      converged=bool(change <= tol and dforce <= tol_force), force_error=float(dforce))
+
+
+def check_passes(positive: dict, max_passes) -> None:
+    """Refuse, by name, a length, density, force or tolerance that is not a finite number
+    > 0, and a ``max_passes`` that is not an integer >= 1 (the slab's and the box's inputs)."""
+    for name, v in positive.items():
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise ValueError(f"{name} = {v!r} is not allowed: a finite number > 0")
+    if isinstance(max_passes, bool) or not isinstance(max_passes, int) or max_passes < 1:
+        raise ValueError(f"max_passes = {max_passes!r} is not allowed: an integer >= 1")
+
+
+def force_bins(grid: MergeGrid, chain_force: float, cutoff: float) -> tuple[int, float, np.ndarray]:
+    """The force grid: (j0, lf0, bin centres).  Its lowest edge lf0 (log10) lies within half
+    a bin of the cutoff, so that the load's ``chain_force`` is the centre of bin j0."""
+    j0 = int(round((math.log10(chain_force / cutoff)) * grid.per_decade - 0.5))
+    lf0 = math.log10(chain_force) - (j0 + 0.5) / grid.per_decade
+    nf = int(math.ceil(grid.per_decade * (math.log10(grid.f_max) - lf0)))
+    return j0, lf0, 10 ** (lf0 + (np.arange(nf) + 0.5) / grid.per_decade)
+
+
+def check_scene(scene) -> None:
+    """Refuse, by name, a scene the mean-field solvers cannot take: another medium, or small
+    forces not handled by the cutoff (the force grid starts there)."""
+    if scene.medium.kind != "mean-field":
+        raise ValueError(f"medium.kind = {scene.medium.kind!r}: this solver is for the mean-field medium")
+    if scene.effects.small_forces != "cutoff":
+        raise ValueError(f"effects.small_forces = {scene.effects.small_forces!r}: the solver's force grid starts "
+                         "at the cutoff ('cutoff')")
 
 
 def _remaining(f0, f1, f2) -> float:
@@ -487,14 +505,10 @@ def solve_scene(scene, grid: MergeGrid = MergeGrid()) -> MergeSlab:
     """A mean-field scene's laterally uniform layer: periodic sides under a uniform load
     (boxes are refused by name: ``merging_box.solve_scene_box`` solves them)."""
     g, src = scene.geometry, scene.source
-    if scene.medium.kind != "mean-field":
-        raise ValueError(f"medium.kind = {scene.medium.kind!r}: this solver is for the mean-field medium")
+    check_scene(scene)
     if g.sides != "periodic" or src.kind != "uniform" or g.dim != 2:
         raise ValueError("the mean-field solver handles the laterally uniform layer only: geometry.sides = "
                          f"'periodic', source.kind = 'uniform', geometry.dim = 2 (got {g.sides!r}, {src.kind!r}, {g.dim}); "
                          "2-D boxes: merging_box.solve_scene_box")
-    if scene.effects.small_forces != "cutoff":
-        raise ValueError(f"effects.small_forces = {scene.effects.small_forces!r}: the solver's force grid starts "
-                         "at the cutoff ('cutoff')")
     return solve_merging_slab(scene.law, scene.theta_max, g.height, scene.mean_free_path, scene.medium.defect_density,
                               src.spacing, src.force * src.spacing / g.width, scene.effects.cutoff, grid)

@@ -43,7 +43,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..jit import kernel
-from .merging import INNER, MergeGrid, _pair_table, _remaining, _split_kernel, merge_births, split_births
+from .merging import (INNER, MergeGrid, _pair_table, _remaining, _split_kernel, check_passes, check_scene, force_bins,
+                      merge_births, split_births)
 
 __all__ = ["BOX_GRID", "Beam", "MergeBox", "solve_merging_box", "solve_scene_box"]
 
@@ -247,12 +248,8 @@ def solve_merging_box(law, theta_max: float, height: float, width: float, lam: f
     floor : cells whose merging arrivals carry less force than this (per unit load)
         skip their merges (that force booked as dropped), in [0, 1e-3]
     """
-    for name, v in (("height", height), ("width", width), ("lam", lam), ("rho", rho), ("tol", tol),
-                    ("tol_force", tol_force)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise ValueError(f"{name} = {v!r} is not allowed: a finite number > 0")
-    if isinstance(max_passes, bool) or not isinstance(max_passes, int) or max_passes < 1:
-        raise ValueError(f"max_passes = {max_passes!r} is not allowed: an integer >= 1")
+    check_passes({"height": height, "width": width, "lam": lam, "rho": rho, "tol": tol, "tol_force": tol_force},
+                 max_passes)
     if not beams:
         raise ValueError("beams = [] is not allowed: at least one chain of the load")
     fmax = max(b.force for b in beams)
@@ -273,10 +270,8 @@ def solve_merging_box(law, theta_max: float, height: float, width: float, lam: f
     nth, pd = grid.n_theta, grid.per_decade
     dth = 2 * math.pi / nth
     theta = -math.pi + (np.arange(nth) + 0.5) * dth
-    j0 = int(round((math.log10(beams[0].force / cutoff)) * pd - 0.5))
-    lf0 = math.log10(beams[0].force) - (j0 + 0.5) / pd
-    nf = int(math.ceil(pd * (math.log10(grid.f_max) - lf0)))
-    f = 10 ** (lf0 + (np.arange(nf) + 0.5) / pd)
+    _, lf0, f = force_bins(grid, beams[0].force, cutoff)
+    nf = f.size
     nz = max(2, int(round(height / (grid.dz_over_lambda * lam))))
     nx = max(2, int(round(width / (dxl * lam))))
     dz, dx = height / nz, width / nx
@@ -434,13 +429,9 @@ def solve_scene_box(scene, grid: MergeGrid = BOX_GRID, dx_over_lambda: float | N
     ``dx / spacing`` chains each).  The force grid reaches at least 4 times the load (``grid.f_max``
     raised if below)."""
     g, src = scene.geometry, scene.source
-    if scene.medium.kind != "mean-field":
-        raise ValueError(f"medium.kind = {scene.medium.kind!r}: this solver is for the mean-field medium")
+    check_scene(scene)
     if g.dim != 2:
         raise ValueError(f"geometry.dim = {g.dim}: the mean-field box solver is 2-D")
-    if scene.effects.small_forces != "cutoff":
-        raise ValueError(f"effects.small_forces = {scene.effects.small_forces!r}: the solver's force grid starts "
-                         "at the cutoff ('cutoff')")
     F, w = src.force, g.width
     # a point load's chains carry forces of order the load, and merges add them: the force
     # grid must reach above the load (above f_max a chain is kept in the top bin, losing force)
