@@ -22,6 +22,7 @@ import math
 
 import numpy as np
 
+from chainsplit.numerics.mc.meanfield import cells
 from chainsplit.numerics.mc.scene import from_dict
 from chainsplit.numerics.mc.tallies import EXCHANGE_KNOWN, ratio_of_means
 from chainsplit.numerics.moments import moments
@@ -29,7 +30,7 @@ from chainsplit.theory import merging
 
 from . import fig5_width
 from . import frozen_confined as fc_check
-from .common import Check, elastic, plt, power_law_fit, save, stamp
+from .common import Check, elastic, plt, power_law_fit, profile_width, save, stamp
 from .simulations import Context
 
 SEED = 4500
@@ -370,8 +371,10 @@ def _widths(ctx: Context, quick: bool) -> list[Check]:
         "with Figure 5's window and fit; heights where the mean field's exchange does not vanish within 3 standard "
         f"errors, or is too uncertain (3 standard errors above {EXCHANGE_KNOWN:g} of the load), are shown but not "
         "fitted",
-        f"{fit} Widths: {table}. The mean field's errors are its samples' on one field (a field's own sampling "
-        f"error is not in them)" + (f"; not fitted: h = {', '.join(left)}" if left else ""),
+        f"{fit} Widths: {table}. The mean field's errors are its samples' on one field; a field's own sampling "
+        "error is not in them and is the larger (measured at h = 100: five independent fields of 128 samples a "
+        "row measurement scatter by 2.1 a, each with a bootstrap error of about 1 a; docs/physics.md section 9)"
+        + (f"; not fitted: h = {', '.join(left)}" if left else ""),
         figures=[ctx.out / "merging_theory_width.png"])]
 
 
@@ -503,20 +506,39 @@ def _deterministic(ctx: Context, quick: bool) -> list[Check]:
 #: machine's 2 cores, idle: 40 s (10-a columns), 143 s (61 angles), 74 s (5-a columns).  Deeper boxes are measured in
 #: docs/physics.md §9 (8 to 20 min each)
 BOX_HEIGHTS = (50,)
+#: independent DSMC fields per height, and their samples per row measurement: a run's
+#: bootstrap over its samples misses its field's own sampling error, which is the larger at
+#: 128 samples (measured at h = 100: 5 fields of 128 samples scatter by 2.1 a in width, each
+#: with a bootstrap error of 0.9-1.1 a; 4 fields of 2048 samples by 1.1 a, their bootstrap's size)
+BOX_FIELDS, BOX_MF_SAMPLES = 8, 512
+BOX_SEED = 4600
+#: the DSMC's own discretization: its field is constant on cells about lambda wide and high,
+#: so its error includes the change on cells half as wide and high (``BOX_FINE_FIELDS``
+#: fields of ``BOX_FINE_SAMPLES`` samples a row measurement, four times as many, so that a
+#: cell's count is as noisy as before): measured at h = 50, the centre over flanks goes from
+#: 0.67 to 0.33 from cells of 36 a to 18 a (the default) and to 0.31 and 0.25 at 9 a and 4.5 a
+BOX_FINE_FIELDS, BOX_FINE_SAMPLES = 4, 2048
+#: the deterministic grid's refinements of ``BOX_GRID`` (31 angles, 2 force bins a decade, rows
+#: of lambda/2), each measured on columns of one DSMC tally bin (their changes are the grid
+#: error beside the columns'): angles doubled, force bins doubled, rows halved
+BOX_REFINED = {"angles": {"n_theta": 61}, "force bins": {"per_decade": 4}, "rows": {"dz_over_lambda": 0.25}}
 
 
 def _box(ctx: Context) -> list[Check]:
     """The deterministic box solution against the DSMC under Figure 5's point load: bottom
-    integral, rms width on ``|x| <= 3h`` and centre over flanks, each with the DSMC's error
-    (bootstrap over its samples, one field; for the bottom integral also its field's
-    force error, the exchange) and the grid's (the change from columns twice as wide, and
-    on those the change from doubled angles)."""
+    integral, rms width on ``|x| <= 3h`` and centre over flanks.  The DSMC's value is the
+    mean over ``BOX_FIELDS`` independent fields, its error their scatter over the square root
+    of their number (the fields' sampling error and the samples' together; the bottom
+    integral's with the fields' mean force error, the exchange, added), combined with its
+    field cells' error (the change on cells half as wide and high).  The deterministic
+    value is on columns of a quarter tally bin; its grid error is the change from columns
+    of half a bin, combined with the change each refinement of ``BOX_REFINED`` makes on
+    columns of one bin."""
     from dataclasses import asdict, replace
 
     from chainsplit.numerics.transport.merging_box import BOX_GRID, solve_scene_box
     n_mf = 256
-    rows = fig5_width.widths_of(ctx, BOX_HEIGHTS, n_mf, MF_POINT)
-    rng = np.random.default_rng(81)
+    over = tuple(o for o in MF_POINT if "mf_samples" not in o) + (f"medium.mf_samples={BOX_MF_SAMPLES}",)
 
     def solve(sc, dx, grid=BOX_GRID):
         params = {"scene": sc.to_dict(), "grid": asdict(grid), "dx": dx}
@@ -527,58 +549,87 @@ def _box(ctx: Context) -> list[Check]:
         return {"bottom integral": b.bottom_integral, "rms width on |x| <= 3h": b.width(),
                 "centre over flanks": _peakedness(b.bottom, b.x, h)}
 
-    checks, sols = [], []
-    for h, w_mc, w_err, r in rows:
-        x, per = r.profile()["x"], r.bottom_samples()
+    def per_field(runs, h):
+        x = runs[0].profile()["x"]
+        win = np.abs(x) <= 3 * h
+        return {"bottom integral": np.array([r.bottom_integral().mean for r in runs]),
+                "rms width on |x| <= 3h": np.array([profile_width(x[win], r.bottom_samples().mean(0)[win])
+                                                    for r in runs]),
+                "centre over flanks": np.array([_peakedness(r.bottom_samples(), x, h) for r in runs])}
+
+    checks, sols, fields = [], [], []
+    for h in BOX_HEIGHTS:
+        runs = [ctx.runs.shipped("fig5", n_mf, (f"geometry.height={h}",) + over, seed=BOX_SEED + k)
+                for k in range(BOX_FIELDS)]
+        fields.append(runs)
+        nx, nz = cells(runs[0].scene)
+        fine_over = tuple(o for o in over if "mf_samples" not in o) + (
+            f"medium.mf_samples={BOX_FINE_SAMPLES}", f"medium.mf_cells=[{2 * nx}, {2 * nz}]")
+        fine = [ctx.runs.shipped("fig5", n_mf, (f"geometry.height={h}",) + fine_over, seed=BOX_SEED + k)
+                for k in range(BOX_FINE_FIELDS)]
+        x = runs[0].profile()["x"]
+        vals_of, fine_of = per_field(runs, h), per_field(fine, h)
+        exch = np.array([r.summary()["exchange_mean"][1] for r in runs])
+        ex_mean, ex_se = float(exch.mean()), float(exch.std(ddof=1) / math.sqrt(exch.size))
+        tops = np.array([r.summary()["walls_mean_force"]["top"][1] for r in runs])
         bins = float(x[1] - x[0])
-        b, coarse = solve(r.scene, bins / 2), solve(r.scene, bins)
-        angles = replace(BOX_GRID, n_theta=2 * BOX_GRID.n_theta - 1)
-        more = solve(r.scene, bins, angles)
+        b, half = solve(runs[0].scene, bins / 4), solve(runs[0].scene, bins / 2)
+        base = solve(runs[0].scene, bins)
+        refined = {k: solve(runs[0].scene, bins, replace(BOX_GRID, **v)) for k, v in BOX_REFINED.items()}
         sols.append(b)
-        det, cv, av = values(b, h), values(coarse, h), values(more, h)
-        bi, sm = r.bottom_integral(), r.summary()
-        exch = abs(sm["exchange_mean"][1]) + sm["exchange_mean_error"][1]
-        p_mc, p_err = _peakedness_with_error(per, x, h, rng)
-        mc = {"bottom integral": (bi.mean, math.hypot(bi.error, exch)), "rms width on |x| <= 3h": (w_mc, w_err),
-              "centre over flanks": (p_mc, p_err)}
+        det, hv, bv = values(b, h), values(half, h), values(base, h)
+        rv = {k: values(v, h) for k, v in refined.items()}
         for key, v in det.items():
-            m, se = mc[key]
-            g = math.hypot(v - cv[key], av[key] - cv[key])
+            vals = vals_of[key]
+            m, se = float(vals.mean()), float(vals.std(ddof=1) / math.sqrt(vals.size))
+            if key == "bottom integral":
+                se = math.hypot(se, abs(ex_mean) + ex_se)
+            m_fine = float(fine_of[key].mean())
+            se = math.hypot(se, m_fine - m)
+            changes = {"columns": v - hv[key]} | {k: rv[k][key] - bv[key] for k in BOX_REFINED}
+            g = math.hypot(*changes.values())
             tot = math.hypot(se, g)
             status = "PASS" if abs(v - m) < 3 * tot else "FAIL"
             checks.append(Check(
                 f"mean-field equation in Figure 5's box (h = {h:g}): {key}, deterministic against its DSMC",
                 "(issue: the equation solved two ways agrees within the Monte Carlo error)", "", v, g, status,
-                "PASS if /deterministic - DSMC/ < 3 (DSMC error (+) grid error); the DSMC error bootstrapped over "
-                f"its {n_mf} samples on one field (the bottom integral's with the field's force error, the z exchange "
-                f"{sm['exchange_mean'][1]:+.3f} +- {sm['exchange_mean_error'][1]:.3f}, added), the grid error the "
-                f"change from columns of {bins / 2:g} a to {bins:g} a (+) the change from {BOX_GRID.n_theta} to "
-                f"{angles.n_theta} angles on {bins:g}-a columns",
-                f"deterministic {v:.4f} (on {bins:g}-a columns {cv[key]:.4f}, and with {angles.n_theta} angles "
-                f"{av[key]:.4f}) against the DSMC's {m:.4f} +- {se:.4f}: "
-                f"difference {v - m:+.4f} +- {tot:.4f}. Grid: {b.z.size} rows x {b.x.size} columns, "
-                f"{BOX_GRID.n_theta} angles, {BOX_GRID.per_decade} force bins a decade; {b.passes} passes "
-                f"(converged: {b.converged}) in {b.seconds:.0f} s; forces leaving per unit load: bottom "
-                f"{b.bottom_integral:.4f}, top {b.top_force:+.4f} (DSMC {sm['walls_mean_force']['top'][1]:+.4f}), "
+                "PASS if /deterministic - DSMC/ < 3 (DSMC error (+) grid error); the DSMC value the mean over "
+                f"{BOX_FIELDS} independent fields ({BOX_MF_SAMPLES} samples a row measurement, {DAMPED_SAYS}; "
+                f"{n_mf} samples each), its error their scatter / sqrt({BOX_FIELDS})"
+                + (f" (+) the fields' mean z exchange {ex_mean:+.4f} +- {ex_se:.4f}" if key == "bottom integral"
+                   else "") + f" (+) the change on field cells half as wide and high ({2 * nx} x {2 * nz} cells, "
+                f"{BOX_FINE_FIELDS} fields of {BOX_FINE_SAMPLES} samples); the grid error the change from columns "
+                f"of {bins / 2:g} a to {bins / 4:g} a (+) the change each refinement makes on columns of {bins:g} a ("
+                + ", ".join(f"{k}: {', '.join(f'{a} {getattr(BOX_GRID, a)} -> {c}' for a, c in r.items())}"
+                            for k, r in BOX_REFINED.items()) + ")",
+                f"deterministic {v:.4f} against the DSMC's {m:.4f} +- {se:.4f} (fields: "
+                f"{', '.join(f'{u:.3f}' for u in vals)}; on the finer field cells {m_fine:.4f}): difference "
+                f"{v - m:+.4f} +- {tot:.4f}. Grid changes: "
+                + ", ".join(f"{k} {c:+.4f}" for k, c in changes.items())
+                + f". Grid: {b.z.size} rows x {b.x.size} columns, {BOX_GRID.n_theta} angles, "
+                f"{BOX_GRID.per_decade} force bins a decade; {b.passes} passes (converged: {b.converged}) in "
+                f"{b.seconds:.0f} s; forces leaving per unit load: bottom {b.bottom_integral:.4f}, top "
+                f"{b.top_force:+.4f} (DSMC {tops.mean():+.4f} +- {tops.std(ddof=1) / math.sqrt(tops.size):.4f}), "
                 f"sides {b.side_force:.1e}, dropped {b.dropped_force:.1e}; the rest, "
                 f"{1 - b.bottom_integral - b.top_force - b.side_force - b.dropped_force:.4f}, is the grid's loss "
                 "(children shared between angle bins)", derived=""))
-    _box_figure(ctx, rows, sols)
+    _box_figure(ctx, fields, sols)
     for c in checks:
         c.figures = [ctx.out / "merging_theory_box.png"]
     return checks
 
 
-def _box_figure(ctx: Context, rows, sols) -> None:
+def _box_figure(ctx: Context, fields, sols) -> None:
     p = plt()
-    fig, axes = p.subplots(1, len(rows), figsize=(5 * len(rows), 3.8))
-    for ax, (h, _, _, r), b in zip(np.atleast_1d(axes), rows, sols):
-        x, per = r.profile()["x"], r.bottom_samples()
+    fig, axes = p.subplots(1, len(fields), figsize=(5 * len(fields), 3.8))
+    for ax, runs, b, h in zip(np.atleast_1d(axes), fields, sols, BOX_HEIGHTS):
+        x = runs[0].profile()["x"]
         dx = x[1] - x[0]
-        m, e = per.mean(0) / dx, per.std(0, ddof=1) / math.sqrt(per.shape[0]) / dx
+        means = np.array([r.bottom_samples().mean(0) / dx for r in runs])
+        m, e = means.mean(0), means.std(0, ddof=1) / math.sqrt(len(runs))
         win = np.abs(x) <= 3 * h
         ax.fill_between(x[win], (m - e)[win], (m + e)[win], color="C1", alpha=0.35, lw=0,
-                        label=f"DSMC ({per.shape[0]} samples), 1 standard error")
+                        label=f"DSMC ({len(runs)} fields), 1 standard error")
         ax.plot(b.x[np.abs(b.x) <= 3 * h], b.bottom[np.abs(b.x) <= 3 * h], "k-", lw=1,
                 label=f"deterministic ({b.passes} passes)")
         ax.plot(x[win], elastic(x[win], h), "b:", lw=0.8, label="G_e")

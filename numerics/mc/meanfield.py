@@ -85,7 +85,9 @@ class Grid(NamedTuple):
     cap: int
     slabs: int          # depth slabs of the merging statistics (0: off)
     fields_on: bool
-    record: bool        # record arrivals (the measurements that build the field)
+    record: bool        # record arrivals (the measurements that build the field) ...
+    rec_lo: int         # ... in cells rec_lo <= cell < rec_hi (the row being measured)
+    rec_hi: int
 
 
 class Scores(NamedTuple):
@@ -116,12 +118,13 @@ def cells(scene: Scene) -> tuple[int, int]:
     return int(nx), int(nz)
 
 
-def _grid(scene: Scene, nx: int, nz: int, record: bool) -> Grid:
+def _grid(scene: Scene, nx: int, nz: int, record: range | None) -> Grid:
     box, e = Box.from_scene(scene), scene.effects
     slabs = scene.tallies.field_cells[1] if scene.tallies.merging_stats else 0
+    lo, hi = (record.start, record.stop) if record is not None else (0, 0)
     return Grid(box.half_width, box.height, box.periodic, scene.mean_free_path, nx, nz,
                 e.cutoff if e.small_forces == "cutoff" else 0.0, e.max_events, slabs,
-                bool(scene.tallies.fields) and not record, record)
+                bool(scene.tallies.fields) and record is None, record is not None, lo, hi)
 
 
 def prepare(scene: Scene, seed: int, workers: int = 1) -> MeanField:
@@ -166,7 +169,7 @@ def prepare(scene: Scene, seed: int, workers: int = 1) -> MeanField:
                 field = MeanField(nx, nz, mu, *_pack(groups), ())
                 rngs = [np.random.Generator(np.random.SFC64(np.random.SeedSequence(
                     seed, spawn_key=(FIELD_STREAM, it, row, p)))) for p in range(len(sizes))]
-                args = [(scene, [r], m, field, True) for r, m in zip(rngs, sizes)]
+                args = [(scene, [r], m, field, range(cols.start, cols.stop)) for r, m in zip(rngs, sizes)]
                 parts = list(pool.map(lambda a: _run(*a), args)) if pool else [_run(*a) for a in args]
                 arrivals = sum(o["arrivals"] for o in parts)
                 measured = arrivals[cols] / (rho * area * n)
@@ -180,8 +183,10 @@ def prepare(scene: Scene, seed: int, workers: int = 1) -> MeanField:
                 mu[cols] = new_mu
                 rec = np.concatenate([o["recorded"] for o in parts])
                 cell = rec[:, 0].astype(np.int64)
+                order = np.argsort(cell, kind="stable")   # stable: each cell's arrivals keep their order
+                cuts = np.searchsorted(cell[order], np.arange(cols.start, cols.stop + 1))
                 for c in range(cols.start, cols.stop):
-                    groups[c] = rec[cell == c, 1:]
+                    groups[c] = rec[order[cuts[c - cols.start]:cuts[c - cols.start + 1]], 1:]
     finally:
         if pool:
             pool.shutdown()
@@ -197,11 +202,14 @@ def _pack(groups: list) -> tuple[np.ndarray, np.ndarray]:
 
 def simulate_chunk(scene: Scene, rngs: list, n_samples: int, field: MeanField) -> dict:
     """``n_samples`` samples on the given field; ``rngs`` one generator per UNIT samples."""
-    return _run(scene, rngs, n_samples, field, record=False)
+    return _run(scene, rngs, n_samples, field, record=None)
 
 
-def _run(scene: Scene, rngs: list, n_samples: int, field: MeanField, record: bool) -> dict:
+def _run(scene: Scene, rngs: list, n_samples: int, field: MeanField, record: range | None) -> dict:
+    """The samples' walks; ``record`` the cells whose arrivals are recorded (a field
+    measurement, all samples as one unit) or None (a run's chunk, one stream a unit)."""
     grid = _grid(scene, field.nx, field.nz, record)
+    record = record is not None
     tally = ChunkTally(scene, n_samples, UNIT if not record else n_samples)
     n_cells = field.nx * field.nz
     arrivals = np.zeros(n_cells)
@@ -343,7 +351,7 @@ def _walk(rng, st, stack, splits, mu, partners, start, g, sc):  # pragma: no cov
             iz = min(max(int(z / h * g.nz), 0), g.nz - 1)
             cell = iz * g.nx + ix
             sc.arrivals[cell] += 1.0
-            if g.record:
+            if g.record and g.rec_lo <= cell < g.rec_hi:
                 sc.rec[nr, 0], sc.rec[nr, 1], sc.rec[nr, 2] = cell, f * nx, f * nz
                 nr += 1
             k = rng.poisson(mu[cell]) if mu[cell] > 0 else 0
