@@ -498,13 +498,14 @@ def _deterministic(ctx: Context, quick: bool) -> list[Check]:
     return checks
 
 
-#: the mean-field equation in Figure 5's box solved deterministically (full run only), on
-#: the box's default grid with columns half the bottom tally's bins, against the DSMC runs
-#: of the width comparison; the grid's error is the change from columns as wide as the
-#: bins (the columns are the main error under a point load: its two peaks are a few
-#: columns apart); on 10-a columns also with 61 angles (the angles' error).  On this
-#: machine's 2 cores, idle: 40 s (10-a columns), 143 s (61 angles), 74 s (5-a columns).  Deeper boxes are measured in
-#: docs/physics.md §9 (8 to 20 min each)
+#: the mean-field equation in Figure 5's box solved deterministically (full run only) and by
+#: its DSMC on independent fields.  The deterministic solution is on columns a quarter of the
+#: bottom tally's bins (the columns are the main error under a point load: its two peaks are
+#: a few columns apart).  On this machine's 2 cores, idle, the six solves take 40 s (10-a
+#: columns), 74 s (5 a), 138 s (2.5 a), 143 s (61 angles on 10 a), 119 s (4 force bins a
+#: decade on 10 a) and 71 s (rows of lambda/4 on 10 a); with the DSMC about 11 min,
+#: once per results folder (cached).  Deeper boxes are measured in docs/physics.md §9 (8 to
+#: 20 min each)
 BOX_HEIGHTS = (50,)
 #: independent DSMC fields per height, and their samples per row measurement: a run's
 #: bootstrap over its samples misses its field's own sampling error, which is the larger at
