@@ -45,6 +45,23 @@ def test_same_seed_same_numbers_whatever_the_chunks():
     assert np.array_equal(r1.data["mf_arrivals"], r2.data["mf_arrivals"])
 
 
+def test_every_arrival_of_the_measured_row_becomes_a_partner():
+    # a field measurement records the arrivals of its row only; with one sweep (no
+    # damping) each cell's mu is its arrivals / (rho area samples), so its partner count,
+    # counted independently from the recorded forces, must be rho area samples mu exactly
+    from chainsplit.numerics.mc.meanfield import cells, prepare
+    sc = from_dict({"geometry": {"width": 200.0, "height": 60.0}, "source": {"kind": "two-chains"},
+                    "medium": {"kind": "mean-field", "mf_samples": 24, "mf_iterations": 1},
+                    "effects": {"merging": True, "small_forces": "cutoff", "cutoff": 1e-4}}, "box")
+    nx, nz = cells(sc)
+    assert nx > 1 and nz > 1   # several columns and rows: a row's cells among others
+    f = prepare(sc, seed=3, workers=2)
+    area = sc.geometry.width * sc.geometry.height / (nx * nz)
+    counts = np.diff(f.start)
+    assert counts.sum() > 0
+    np.testing.assert_allclose(counts, f.mu * sc.medium.defect_density * area * 24, rtol=1e-12, atol=1e-9)
+
+
 def test_ledger_closes_with_the_exchange():
     r = run(_layer(medium__mf_samples=16, geometry__height=100.0), 64, seed=3)
     s = r.summary()
