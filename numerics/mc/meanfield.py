@@ -15,8 +15,10 @@ The local population is a *mean field*: ``mu`` and the partners' force vectors p
 of a grid are fixed before the samples run, made self-consistent row by row from the
 top down (:func:`prepare`): each measurement runs ``medium.mf_samples`` samples with the
 current field and measures a row (``mu`` per cell from the arrivals, of which there are
-``rho mu`` per unit area; partners from the recorded arrivals).  The samples of a run are then independent given the field, so seeds, chunks,
-workers and resume behave as for the other engines; the field comes from its own stream
+``rho mu`` per unit area; partners from the arrivals recorded in that row).  The samples
+of a run are then independent given the field, so seeds, chunks, workers and resume
+behave as for the other engines (a run's error bars are therefore its samples' on one
+field, not the field's own sampling error); the field comes from its own stream
 of the run's seed, and its iteration history goes into the run's record.  Each
 measurement's samples are cut into ``FIELD_PARTS`` parts, each with its own stream of
 that seed (by iteration, row and part), run on the run's workers as threads (the walk
@@ -209,8 +211,8 @@ def _run(scene: Scene, rngs: list, n_samples: int, field: MeanField, record: ran
     """The samples' walks; ``record`` the cells whose arrivals are recorded (a field
     measurement, all samples as one unit) or None (a run's chunk, one stream a unit)."""
     grid = _grid(scene, field.nx, field.nz, record)
-    record = record is not None
-    tally = ChunkTally(scene, n_samples, UNIT if not record else n_samples)
+    recording = record is not None   # (an empty range is falsy: test for None)
+    tally = ChunkTally(scene, n_samples, UNIT if not recording else n_samples)
     n_cells = field.nx * field.nz
     arrivals = np.zeros(n_cells)
     exchange = np.zeros((n_samples, 4))
@@ -222,14 +224,14 @@ def _run(scene: Scene, rngs: list, n_samples: int, field: MeanField, record: ran
     bottom_hist = np.zeros((n_samples, FORCE_EDGES.size - 1))
     stack = np.empty((1024, 5))
     flights = np.empty((1 << 14 if grid.fields_on else 1, 6))
-    rec = np.empty((1 << 16 if record else 1, 3))
+    rec = np.empty((1 << 16 if recording else 1, 3))
     bottom_f = np.empty(1 << 12)
     recorded = []
     law, thm = scene.law, scene.theta_max
     st = np.zeros(6, np.int64)
     for b, rng in enumerate(rngs):
-        k0 = b * UNIT if not record else 0
-        nb = min(UNIT, n_samples - k0) if not record else n_samples
+        k0 = b * UNIT if not recording else 0
+        nb = min(UNIT, n_samples - k0) if not recording else n_samples
         sid, pos, dirs, f = source_chains(scene, rng, nb)
         tally.applied(sid + k0, f[:, None] * dirs)
         starts = np.searchsorted(sid, np.arange(nb + 1))
@@ -252,7 +254,7 @@ def _run(scene: Scene, rngs: list, n_samples: int, field: MeanField, record: ran
                     tally.track(np.full(fl.shape[0], k), fl[:, [FL_X, FL_Z]], fl[:, [FL_NX, FL_NZ]], fl[:, FL_F],
                                 fl[:, FL_L], rng)
                     st[FLIGHTS] = 0
-                if record and st[RECORDED]:
+                if recording and st[RECORDED]:
                     recorded.append(rec[:st[RECORDED]].copy())
                     st[RECORDED] = 0
                 if status == DONE:
@@ -269,7 +271,7 @@ def _run(scene: Scene, rngs: list, n_samples: int, field: MeanField, record: ran
             tally.n_events[k] = st[EVENTS]
             tally.capped_flag[k] = st[EVENTS] > grid.cap
             tally.close(k)
-        if record:
+        if recording:
             break
     tally.vec["dropped"] += dropped[:, :2]
     tally.dropped_abs += dropped[:, 3]
@@ -278,7 +280,7 @@ def _run(scene: Scene, rngs: list, n_samples: int, field: MeanField, record: ran
     out = tally.result()
     out["exchange_parts"] = exchange
     out["dropped_chains"] = dropped[:, 2]
-    if record:
+    if recording:
         out["arrivals"] = arrivals
         out["recorded"] = np.concatenate(recorded) if recorded else np.zeros((0, 3))
         return out
