@@ -3,8 +3,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field
+from functools import lru_cache
 
 import numpy as np
+import sympy as sp
+
+from chainsplit.theory import flamant
 
 
 #: the verdicts, and what each one means in the report's summary
@@ -91,9 +95,15 @@ def count(checks) -> str:
     return ", ".join(p for p, s in zip(parts, STATUSES) if s in ("PASS", "FAIL") or not p.startswith("0 "))
 
 
+@lru_cache(maxsize=None)
+def _elastic():
+    return sp.lambdify((flamant.x, flamant.h), flamant.bottom_profile(), "numpy")
+
+
 def elastic(x: np.ndarray, h: float) -> np.ndarray:
-    """G_e(x, h) = 2/(pi h) / (1 + (x/h)^2)^2, the elastic half-plane response."""
-    return 2.0 / (math.pi * h) / (1.0 + (x / h) ** 2) ** 2
+    """G_e(x, h), the elastic half-plane's vertical stress at depth h under a unit point
+    load (``theory.flamant``, derived: 2/(pi h) / (1 + (x/h)^2)^2), per unit length."""
+    return _elastic()(np.asarray(x, dtype=float), float(h))
 
 
 def profile_width(x: np.ndarray, g: np.ndarray) -> float:

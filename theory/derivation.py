@@ -10,7 +10,7 @@ from functools import lru_cache
 
 import sympy as sp
 
-from . import elasticity, hierarchy, kernel, merging, sphere
+from . import elasticity, flamant, hierarchy, kernel, merging, sphere
 from .indices import D
 
 
@@ -204,6 +204,7 @@ def _derive(dim: sp.Expr) -> Derivation:
     st.append(Step("strong_limit", r"Strong scattering: $a_0 \to \infty$.", sp.Symbol("nu_strong"),
                    lim["strong"]))
     st.extend(_merging_steps())
+    st.extend(_flamant_steps())
     results = {
         "dim": D, "K1": g["K1"], "K2": g["K2"], "A": sc["A"], "B": sc["B"],
         "pressure": elasticity.pressure(), "Lambda": lm["Lambda"], "M": lm["M"],
@@ -253,6 +254,33 @@ def _merging_steps() -> list[Step]:
              r"and does not close in $p$, $J$, $\sigma$ alone.", sp.Symbol("gamma"), g.growth()),
         Step("merge_efficiency", r"A bounded force density ($\gamma = 0$ at $\mu^*$) requires the merging "
              r"efficiency", sp.Symbol("eta_star"), g.bounded_efficiency()),
+    ]
+
+
+def _flamant_steps() -> list[Step]:
+    """The elastic half-plane under a point load (``flamant.py``): the paper's G_e, derived."""
+    fl = flamant
+    s, pol, chk = fl.stress(), fl.polar(), fl.checks()
+    return [
+        Step("flamant_airy", r"The elastic reference (two dimensions): a point force $P$ on an isotropic "
+             r"half-plane. An Airy function $\phi$ gives $\sigma_{xx} = \partial_z^2\phi$, "
+             r"$\sigma_{zz} = \partial_x^2\phi$, $\sigma_{xz} = -\partial_x\partial_z\phi$ (compression "
+             r"positive, $z$ down), in equilibrium for any $\phi$; compatibility, for every $\nu$, is "
+             r"$\nabla^4\phi = 0$. The candidate ($\theta$ from the downward vertical):",
+             sp.Symbol("phi"), fl.airy()),
+        Step("flamant_checks", r"It is biharmonic, leaves the surface free of traction away from the load, carries "
+             r"$P$ through every depth, and its stress has zero determinant (each expression below vanishes):",
+             sp.Tuple(*sp.symbols("biharmonic surface_zz surface_xz force_minus_P det_sigma")),
+             sp.Tuple(*chk.values())),
+        Step("flamant_stress", r"Its stress $(\sigma_{xx}, \sigma_{zz}, \sigma_{xz})$:",
+             sp.Tuple(*sp.symbols("sigma_xx sigma_zz sigma_xz")), sp.Tuple(*s.values())),
+        Step("flamant_polar", r"About the load point it is radial for every $\nu$, "
+             r"$(\sigma_{rr}, \sigma_{\theta\theta}, \sigma_{r\theta})$: a chain network, whose stress "
+             r"$\sum f\, n n$ is positive semi-definite, has it only where its chains line up with the radius "
+             r"(paper check radial_stress).",
+             sp.Tuple(*sp.symbols("sigma_rr sigma_thetatheta sigma_rtheta")), sp.Tuple(*pol.values())),
+        Step("flamant_profile", r"The vertical stress at depth $h$ per unit force: the paper's $G_e$.",
+             sp.Function("G_e")(fl.x, fl.h), fl.bottom_profile()),
     ]
 
 

@@ -61,8 +61,10 @@ BOX_GRID = MergeGrid(31, 2, dz_over_lambda=0.5)
 class MergeBox:
     """The solution: column centres ``x`` and row centres ``z`` (units of a); per cell
     (row, column): ``mu``, ``merge`` (fraction of the defects merging), ``sigma_xx``,
-    ``sigma_zz`` (per unit area, for a unit load); ``bottom`` the vertical force through
-    the bottom per unit width per unit load (the Monte Carlo's bottom profile); the forces
+    ``sigma_zz``, ``sigma_xz`` (per unit area, for a unit load; x to the right, z down;
+    ``sigma_xz`` is None in a solution made before it was kept); ``bottom`` the vertical
+    force through the bottom per unit width per unit load (the Monte Carlo's bottom
+    profile); the forces
     leaving per unit load: ``bottom_integral``, ``side_force``, ``top_force``,
     ``dropped_force`` (below the cutoff, and the merges of the cells under ``floor``);
     ``passes``, ``change`` (the last change of mu), ``history`` per pass (change of mu,
@@ -85,6 +87,7 @@ class MergeBox:
     history: tuple = ()
     converged: bool = True
     force_error: float = 0.0
+    sigma_xz: np.ndarray | None = None
 
     def width(self, window: float = 3.0) -> float:
         """RMS half-width sqrt(<x^2>) of the bottom profile on ``|x| <= window h`` (units of a)."""
@@ -330,9 +333,10 @@ def solve_merging_box(law, theta_max: float, height: float, width: float, lam: f
     n = lam * arrivals / (dx * dz)
     sxx = np.einsum("jitf,tf->ji", n, (np.sin(theta) ** 2)[:, None] * f[None, :])
     szz = np.einsum("jitf,tf->ji", n, (c ** 2)[:, None] * f[None, :])
+    sxz = np.einsum("jitf,tf->ji", n, (np.sin(theta) * c)[:, None] * f[None, :])
     prof = (np.einsum("itf,tf->i", bottom, fz) + src_bottom) / (dx * load)
     return MergeBox(x=(np.arange(nx) + 0.5) * dx - width / 2, z=(np.arange(nz) + 0.5) * dz, mu=mu,
-                    merge=merges / area, sigma_xx=sxx / load, sigma_zz=szz / load, bottom=prof,
+                    merge=merges / area, sigma_xx=sxx / load, sigma_zz=szz / load, sigma_xz=sxz / load, bottom=prof,
                     bottom_integral=forces[0], side_force=forces[1], top_force=forces[2], dropped_force=forces[3],
                     passes=passes, change=change, seconds=time.perf_counter() - t0, history=tuple(history),
                     converged=bool(change <= tol and dforce <= tol_force), force_error=float(dforce))

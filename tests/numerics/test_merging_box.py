@@ -84,6 +84,11 @@ def test_point_load_in_a_thin_box_closes_its_ledger_and_loses_force_at_the_walls
     mid = box.x.size // 2
     left, right = box.bottom[:mid], box.bottom[mid:][::-1]
     assert np.sum(np.abs(left - right)) * (box.x[1] - box.x[0]) < 0.02
+    # the stress of chains, sum f n n, is positive semi-definite in every cell (Cauchy-Schwarz),
+    # and its shear changes sign across the load (chains heading right have n_x n_z > 0)
+    sxx, szz, sxz = box.sigma_xx, box.sigma_zz, box.sigma_xz
+    assert np.all(sxz ** 2 <= sxx * szz * (1 + 1e-12) + 1e-300)
+    assert np.all(sxz[:, mid:].sum(axis=1) > 0) and np.all(sxz[:, :mid].sum(axis=1) < 0)
 
 
 def test_bad_input_is_refused_by_name():
