@@ -31,10 +31,10 @@ WINDOWS = ((1, 2), (2, 4), (4, 8), (8, 16))
 #: no chains up, which changes the field within a few lambda of it (measured: the 4-8 lambda
 #: window gives 0.0898 +- 0.0019 at h = 200 and 0.0890 +- 0.0013 at h = 400)
 DEPTH_USED = 0.75
-#: (height, independent runs, samples each).  Measured on 2 cores: the full run 364 s (the
-#: deepest windows' fall -0.0142 +- 0.0023), the quick one 22 s (-0.025 +- 0.010: its
-#: statistics do not decide)
-QUICK, FULL = (200.0, 4, 6), (400.0, 8, 25)
+#: (height, independent runs, samples each; a multiple of two chunks keeps both workers busy).
+#: Measured on 2 cores: the full run 364 s (the deepest windows' fall -0.0142 +- 0.0023), the
+#: quick one 21.5 s (-0.021 +- 0.0067, 3.1 errors: near the line that its statistics can decide)
+QUICK, FULL = (200.0, 4, 8), (400.0, 8, 25)
 
 
 def scene(h: float):
