@@ -9,7 +9,7 @@ exactly cell by cell (so no ray effects), and its collisions in each cell are th
 first-collision source of the discrete problem (``angular.beam``).  Angles: the 2-D cell
 grid of ``angular.cell_grid`` (a1 = 1 exact); space: diamond differences on a uniform
 grid (second order, exact cell balance, so the force ledger closes to the solver's
-tolerance); GMRES on the scattering source, each application one compiled sweep; the
+tolerance); BiCGSTAB on the scattering source, each application one compiled sweep; the
 multiplication eigenvalue by Arnoldi iteration on the same sweep.
 """
 from __future__ import annotations
@@ -19,7 +19,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse.linalg import LinearOperator, eigs, gmres
+from scipy.sparse.linalg import LinearOperator, bicgstab, eigs
 
 from ..jit import kernel
 from .angular import AngularGrid, beam
@@ -89,7 +89,7 @@ class BoxSolution:
         ``bottom`` in their column; kept apart so that other binnings place them exactly).
     walls : dict
         Force vector (x, z) absorbed at each wall ('top', 'bottom', 'left', 'right').
-    ledger_residual, k, iterations, wall_seconds, min_flux
+    ledger_residual, k, iterations (BiCGSTAB's, two sweeps each), wall_seconds, min_flux
     """
 
     x: np.ndarray
@@ -232,10 +232,14 @@ def solve_box(scene, ang: AngularGrid, cell: float, tol: float = 1e-10) -> BoxSo
             hits.append((xe, fe * abs(sz)))
     b = bx.sweep(q)[0].ravel()
     its = [0]
-    x, info = gmres(bx.operator(), b, x0=b, rtol=tol, atol=0.0, restart=30, maxiter=100,
-                    callback=lambda r: its.__setitem__(0, its[0] + 1), callback_type="pr_norm")
+    # BiCGSTAB rather than GMRES: about the same number of sweeps (two an iteration), without
+    # GMRES's Gram-Schmidt over vectors of millions of entries, which scipy runs in a Python
+    # loop (theory_vs_mc's 90 x 180 x 132 box: 12.5 s against 15.9 s, the bottom integral the
+    # same to 1.5e-11)
+    x, info = bicgstab(bx.operator(), b, x0=b, rtol=tol, atol=0.0, maxiter=3000,
+                       callback=lambda xk: its.__setitem__(0, its[0] + 1))
     if info:
-        raise ArithmeticError(f"GMRES did not converge to {tol} (info {info})")
+        raise ArithmeticError(f"BiCGSTAB did not converge to {tol} (info {info})")
     psi, ot, ob, ol, orr = bx.sweep(bx.scatter(x.reshape(bx.shape)) + q)
     a = ang
     wt = a.weight
