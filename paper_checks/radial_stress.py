@@ -39,7 +39,7 @@ QUICK, FULL = (200.0, 4, 8), (400.0, 8, 25)
 
 def scene(h: float):
     """Figure 5's frozen box at depth ``h`` with field tallies on cells of :data:`CELL`."""
-    nx, nz = int(round(2400 / CELL)), int(round(h / CELL))
+    nx, nz = int(round(load("fig5").geometry.width / CELL)), int(round(h / CELL))
     return load("fig5", [f"geometry.height={h:g}", "tallies.fields=true", f"tallies.field_cells=[{nx},{nz}]"])
 
 
@@ -92,7 +92,8 @@ def run(ctx: Context) -> list[Check]:
     sc = scene(h)
     lam = sc.mean_free_path
     nx, nz = sc.tallies.field_cells
-    x = -1200 + (np.arange(nx) + 0.5) * (2400 / nx)
+    w = sc.geometry.width
+    x = -w / 2 + (np.arange(nx) + 0.5) * (w / nx)
     z = (np.arange(nz) + 0.5) * (h / nz)
     windows = [w for w in WINDOWS if w[1] * lam <= DEPTH_USED * h]
     per, unsettled = [], 0
@@ -146,7 +147,9 @@ def _figure(ctx: Context, windows, fan, axis, elastic: float, h: float, samples:
                 label=r"$\sigma_{xx}/\sigma_{zz}$ on the axis")
     ax.axhline(elastic, color="k", lw=0.8, label="elastic half-plane (Flamant, any $\\nu$)")
     ax.set_xscale("log")
-    ax.set_xlabel(r"depth $z/\lambda$ (window's geometric centre)")
+    ax.set_xticks(mid, [f"{lo}-{hi}" for lo, hi in windows])
+    ax.minorticks_off()
+    ax.set_xlabel(r"depth window, $z/\lambda$")
     ax.set_ylabel("stress ratio")
     ax.legend(fontsize=8, loc="upper left")
     stamp(fig, f"frozen network with merging, Figure 5's box (2w = 2400, h = {h:g}), two chains at +-30 deg, "
