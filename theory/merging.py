@@ -19,7 +19,10 @@ From these alone (no fit) this module derives the chain balance, its fixed point
 fractions of free, splitting and merging defects, and the change merging makes to the
 zeroth moment of the hierarchy.  Merging conserves the force vector, so the first
 moment (equilibrium) is unchanged; the second moment does not close without the pair
-distribution of the merging forces (said in the derivation, not hidden).
+distribution of the merging forces (said in the derivation, not hidden).  What can be
+said of it: in a state without gradients the linear theory's closed second moment makes the
+stress isotropic (:func:`uniform_stress`), so the anisotropic stress of the mean field's
+bounded uniform state (measured, docs/physics.md section 9) comes from merging's own term.
 """
 from __future__ import annotations
 
@@ -27,13 +30,13 @@ from functools import lru_cache
 
 import sympy as sp
 
-from .hierarchy import lam
+from .hierarchy import S, lam, moment_equation
 from .indices import D
 from .kernel import a0
 
 __all__ = ["mu", "m", "eta", "occupancy", "outputs", "balance", "fixed_point", "stability",
            "fractions", "mean_incoming", "cross_section", "chain_density", "relaxation_length",
-           "growth", "bounded_efficiency"]
+           "growth", "bounded_efficiency", "uniform_stress"]
 
 mu = sp.Symbol("mu", nonnegative=True)        # mean number of chains reaching a defect
 m = sp.Symbol("m", integer=True, nonnegative=True)
@@ -140,3 +143,19 @@ def bounded_efficiency() -> sp.Expr:
     """eta* at mu*: the merging efficiency at which p neither grows nor decays."""
     sol = sp.solve(growth().subs(mu, fixed_point()), eta)
     return sp.simplify(sol[0])
+
+
+@lru_cache(maxsize=None)
+def uniform_stress() -> sp.Expr:
+    """sigma_ab / p in a state without gradients, from the linear theory's closed second
+    moment (``hierarchy.moment_equation(2)`` with grad J = 0): a multiple of delta_ab.
+
+    Merging makes a bounded uniform state possible (``growth`` = 0 at ``eta*``, so
+    div J = 0 with p constant), and in it the linear closure would give sigma_xx = sigma_zz.
+    The mean field's uniform state is strongly anisotropic instead, so merging's term in the
+    second moment is anisotropic, and no closure in p and grad J alone holds there.
+    """
+    eq = moment_equation(2)
+    flat = {S("divJ"): 0, S("gradJ_ab"): 0, S("gradJ_ba"): 0}
+    sig = sp.solve((eq.lhs - eq.rhs).subs(flat), S("sigma_ab"))[0]
+    return sp.factor(sp.simplify(sig / S("p")))

@@ -2,6 +2,7 @@
 import math
 
 import mpmath as mp
+import numpy as np
 import pytest
 import sympy as sp
 
@@ -72,3 +73,17 @@ def test_derivation_carries_the_merging_steps():
     d = derive(2)
     assert d.step("merge_fixed_point").rhs == 1
     assert sp.simplify(d.step("merge_density").rhs - 1 / (2 * mg.a)) == 0
+
+
+def test_a_state_without_gradients_has_isotropic_stress():
+    # by hand, from the closed second moment with grad J = 0:
+    # sigma_ab [D (1 - a2) + a0 - 1] / (D (D - 1)) = (a0 - a2) p delta_ab / (D - 1)
+    from chainsplit.theory.hierarchy import S
+    from chainsplit.theory.indices import D
+    from chainsplit.theory.kernel import a0, a2
+    coef = sp.simplify(mg.uniform_stress() / S("delta_ab"))
+    assert S("delta_ab") not in coef.free_symbols      # isotropic: sigma_xx = sigma_zz, no shear
+    rng = np.random.default_rng(8)
+    for d, x0, x2 in zip(rng.integers(2, 6, 10), rng.uniform(1.0, 3.0, 10), rng.uniform(0.2, 0.99, 10)):
+        want = d * (x0 - x2) / (d * (1 - x2) + x0 - 1)
+        assert float(coef.subs({D: int(d), a0: x0, a2: x2})) == pytest.approx(want, rel=1e-12)
