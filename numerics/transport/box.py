@@ -10,7 +10,10 @@ first-collision source of the discrete problem (``angular.beam``).  Angles: the 
 grid of ``angular.cell_grid`` (a1 = 1 exact); space: diamond differences on a uniform
 grid (second order, exact cell balance, so the force ledger closes to the solver's
 tolerance); BiCGSTAB on the scattering source, each application one compiled sweep; the
-multiplication eigenvalue by Arnoldi iteration on the same sweep.
+multiplication eigenvalue by Arnoldi iteration on the same sweep.  Every load is symmetric
+about x = 0, and so is the dominant mode of k: with absorbing sides both are solved on the
+right half, whose face at x = 0 reflects each direction into its mirror image (half the
+cells and half the Krylov vectors; the whole box's solution to the solver's tolerance).
 """
 from __future__ import annotations
 
@@ -32,12 +35,21 @@ FIELDS = ("p", "J_x", "J_z", "sigma_xx", "sigma_xz", "sigma_zz")
 
 
 @kernel
-def _sweep_box(mx, mz, sig, dx, dz, q, periodic, psi, out_top, out_bottom, out_left, out_right):  # pragma: no cover
+def _sweep_box(mx, mz, sig, dx, dz, q, periodic, mirror, psi, out_top, out_bottom, out_left,
+               out_right):  # pragma: no cover
     """Diamond-difference sweep of every direction through the box.  q, psi: (nz, nx, n)
-    cell averages; out_*: outgoing face fluxes (top/bottom (nx, n), left/right (nz, n))."""
+    cell averages; out_*: outgoing face fluxes (top/bottom (nx, n), left/right (nz, n)).
+    ``mirror`` (the index of each direction's mirror image x -> -x, or empty): the left face
+    reflects, a direction entering there carrying what its mirror image left by it; the
+    directions going left are swept first, so that it is known."""
     nz, nx, n = q.shape
     zin = np.empty(nx)
-    for i in range(n):
+    reflect = mirror.size > 0
+    for ii in range(2 * n):
+        # two passes over the directions: leftward (and vertical) ones, then rightward ones
+        i = ii % n
+        if (ii < n) == (mx[i] > 0):
+            continue
         ax, az = 2 * abs(mx[i]) / dx, 2 * abs(mz[i]) / dz
         den = sig + ax + az
         down, right = mz[i] > 0, mx[i] > 0
@@ -45,7 +57,9 @@ def _sweep_box(mx, mz, sig, dx, dz, q, periodic, psi, out_top, out_bottom, out_l
         for r in range(nz):
             row = r if down else nz - 1 - r
             xin = 0.0
-            if periodic:
+            if reflect and right:
+                xin = out_left[row, mirror[i]]
+            elif periodic:
                 # the row's outgoing x-flux is affine in its incoming one: solve for the
                 # incoming flux that comes back round
                 alpha, beta = 1.0, 0.0
@@ -105,12 +119,24 @@ class BoxSolution:
     min_flux: float
 
 
+def _mirror(ang: AngularGrid) -> np.ndarray | None:
+    """Each direction's mirror image x -> -x on the grid (index array), or None when the grid
+    is not symmetric (to 1e-12)."""
+    d = np.abs(ang.nx[:, None] + ang.nx[None, :]) + np.abs(ang.mu[:, None] - ang.mu[None, :])
+    m = np.argmin(d, axis=1)
+    ok = d[np.arange(m.size), m].max() < 1e-12 and np.allclose(ang.weight[m], ang.weight, rtol=1e-12)
+    return m.astype(np.int64) if ok else None
+
+
 class _Box:
     def __init__(self, ang: AngularGrid, half_width: float, height: float, nx: int, nz: int, lam: float,
-                 periodic: bool):
+                 periodic: bool, mirror: np.ndarray | None = None):
         self.ang, self.w, self.h, self.nx, self.nz = ang, half_width, height, nx, nz
         self.dx, self.dz = 2 * half_width / nx, height / nz
         self.sig, self.periodic = 1.0 / lam, periodic
+        # a reflecting left face (the right half of a box symmetric about x = 0)
+        self.mirror = mirror
+        self._mirror_arg = np.empty(0, np.int64) if mirror is None else mirror
         self.mx, self.mz = ang.nx, ang.mu
         self.n = ang.mu.size
         # sigma S W, applied as psi @ ST direction by direction
@@ -125,9 +151,25 @@ class _Box:
         psi = np.empty(self.shape) if out is None else out
         ot, ob = np.zeros((self.nx, self.n)), np.zeros((self.nx, self.n))
         ol, orr = np.zeros((self.nz, self.n)), np.zeros((self.nz, self.n))
-        _sweep_box(self.mx, self.mz, self.sig, self.dx, self.dz, np.ascontiguousarray(q), self.periodic, psi,
-                   ot, ob, ol, orr)
+        _sweep_box(self.mx, self.mz, self.sig, self.dx, self.dz, np.ascontiguousarray(q), self.periodic,
+                   self._mirror_arg, psi, ot, ob, ol, orr)
         return psi, ot, ob, ol, orr
+
+    def halved(self) -> "_Box | None":
+        """The right half with a reflecting face at x = 0, which holds every solution that is
+        symmetric about x = 0 on half the cells (the sources are, and so is the dominant mode
+        of k, being positive); None for periodic sides or an asymmetric angular grid."""
+        m = _mirror(self.ang)
+        if self.periodic or m is None or self.mirror is not None:
+            return None
+        return _Box(self.ang, self.w / 2, self.h, self.nx // 2, self.nz, 1.0 / self.sig, False, m)
+
+    def unfold(self, psi, ot, ob, orr):
+        """A half box's flux and outgoing face fluxes on the whole box (the left half the
+        mirror image of the right): (psi, top, bottom, left, right)."""
+        m = self.mirror
+        return (np.concatenate([psi[:, ::-1][:, :, m], psi], axis=1), np.concatenate([ot[::-1][:, m], ot]),
+                np.concatenate([ob[::-1][:, m], ob]), orr[:, m], orr)
 
     def scatter(self, psi, out=None):
         res = np.matmul(psi.reshape(-1, self.n), self.ST, out=None if out is None else out.reshape(-1, self.n))
@@ -180,9 +222,11 @@ def _grid(scene, ang: AngularGrid, cell: float) -> _Box:
     return _Box(ang, g.width / 2, g.height, nx, nz, scene.mean_free_path, g.sides == "periodic")
 
 
-def box_k(scene, ang: AngularGrid, cell: float) -> float:
-    """The multiplication eigenvalue of the scene's box on cells of side about ``cell``."""
-    return box_multiplication(_grid(scene, ang, cell))
+def box_k(scene, ang: AngularGrid, cell: float, half: bool = True) -> float:
+    """The multiplication eigenvalue of the scene's box on cells of side about ``cell``
+    (``half``: on the symmetric half box where the box allows it)."""
+    bx = _grid(scene, ang, cell)
+    return box_multiplication((bx.halved() if half else None) or bx)
 
 
 def _beams(scene, bx: _Box):
@@ -195,19 +239,26 @@ def _beams(scene, bx: _Box):
         th = scene.theta0
         return [(0.0, th, F / (2 * math.cos(th))), (0.0, -th, F / (2 * math.cos(th)))]
     if kind == "vertical":
-        return [(0.0, 0.0, F)]
+        # x = 0 is the face between two columns: the beam shares its force between them (a
+        # beam on the face itself would be binned into the right one, breaking the symmetry)
+        eps = 1e-9 * bx.dx
+        return [(-eps, 0.0, F / 2), (eps, 0.0, F / 2)]
     xs = -bx.w + (np.arange(bx.nx) + 0.5) * bx.dx
     return [(float(x), 0.0, F / bx.nx) for x in xs]
 
 
-def solve_box(scene, ang: AngularGrid, cell: float, tol: float = 1e-10) -> BoxSolution:
-    """The scene's box with its beams, on square cells of side about ``cell``."""
+def solve_box(scene, ang: AngularGrid, cell: float, tol: float = 1e-10, half: bool = True) -> BoxSolution:
+    """The scene's box with its beams, on square cells of side about ``cell``.  Every load
+    is symmetric about x = 0, so with absorbing sides (and ``half``) the solves run on the
+    right half with a reflecting face at x = 0: half the cells, the same solution."""
     t0 = time.perf_counter()
     g = scene.geometry
     w, h = g.width / 2, g.height
     bx = _grid(scene, ang, cell)
     nx, nz = bx.nx, bx.nz
-    k = box_multiplication(bx)
+    hb = bx.halved() if half else None
+    slv = hb or bx
+    k = box_multiplication(slv)
     if k >= 1:
         raise SupercriticalError(f"the box ({g.width:g} x {h:g}, lambda = {scene.mean_free_path:.4g}) multiplies: "
                                  f"k = {k:.6f} >= 1, so a fixed source has no steady solution")
@@ -230,17 +281,20 @@ def solve_box(scene, ang: AngularGrid, cell: float, tol: float = 1e-10) -> BoxSo
         if wall == "bottom":
             bottom[min(max(int((xe + w) / bx.dx), 0), nx - 1)] += fe * abs(sz) / bx.dx
             hits.append((xe, fe * abs(sz)))
-    b = bx.sweep(q)[0].ravel()
+    qs = q[:, nx // 2:] if hb else q
+    b = slv.sweep(qs)[0].ravel()
     its = [0]
     # BiCGSTAB rather than GMRES: about the same number of sweeps (two an iteration), without
     # GMRES's Gram-Schmidt over vectors of millions of entries, which scipy runs in a Python
     # loop (theory_vs_mc's 90 x 180 x 132 box: 12.5 s against 15.9 s, the bottom integral the
     # same to 1.5e-11)
-    x, info = bicgstab(bx.operator(), b, x0=b, rtol=tol, atol=0.0, maxiter=3000,
+    x, info = bicgstab(slv.operator(), b, x0=b, rtol=tol, atol=0.0, maxiter=3000,
                        callback=lambda xk: its.__setitem__(0, its[0] + 1))
     if info:
         raise ArithmeticError(f"BiCGSTAB did not converge to {tol} (info {info})")
-    psi, ot, ob, ol, orr = bx.sweep(bx.scatter(x.reshape(bx.shape)) + q)
+    psi, ot, ob, ol, orr = slv.sweep(slv.scatter(x.reshape(slv.shape)) + qs)
+    if hb:
+        psi, ot, ob, ol, orr = hb.unfold(psi, ot, ob, orr)
     a = ang
     wt = a.weight
     up, down = a.mu < 0, a.mu > 0

@@ -266,3 +266,29 @@ def test_a_grid_too_large_is_refused_before_anything_is_allocated():
     for name, h in (("confined", 1e9), ("annealed", 1e6)):
         with pytest.raises(SceneError, match=r"geometry.height = 1e\+0[69].*geometry.height must be <="):
             solve(load(name, [f"geometry.height={h}"]))
+
+
+@pytest.mark.parametrize("source", ["two-chains", "vertical", "uniform"])
+def test_the_half_box_with_a_reflecting_face_is_the_whole_box(source):
+    # every load is symmetric about x = 0: the right half with a reflecting face at x = 0
+    # must give the whole box's solution (fields, walls, bottom, k) to the solver's tolerance
+    from chainsplit.numerics.transport import solve as tsolve
+    from chainsplit.numerics.transport.box import box_k, solve_box
+    s = from_dict({"geometry": {"width": 80.0, "height": 40.0},
+                   "source": {"kind": source},
+                   "medium": {"kind": "annealed", "defect_density": 0.028},
+                   "splitting": {"law": "independent-angles", "theta_max": "30deg"},
+                   "effects": {"merging": False, "small_forces": "none", "cutoff": 0.0}}, "box")
+    ang = tsolve._angular(s, 32)
+    half, whole = solve_box(s, ang, 4.0, tol=1e-12), solve_box(s, ang, 4.0, tol=1e-12, half=False)
+    for name in whole.fields:
+        assert np.allclose(half.fields[name], whole.fields[name], rtol=1e-8, atol=1e-12 * np.abs(
+            whole.fields[name]).max()), name
+    for wall in whole.walls:
+        assert np.allclose(half.walls[wall], whole.walls[wall], rtol=1e-8, atol=1e-12), wall
+    assert np.allclose(half.bottom, whole.bottom, rtol=1e-8, atol=1e-12)
+    assert half.k == pytest.approx(whole.k, rel=1e-4)     # Arnoldi's tolerance is 1e-5
+    assert box_k(s, ang, 4.0) == pytest.approx(box_k(s, ang, 4.0, half=False), rel=1e-4)
+    # periodic sides are not halved (the symmetry plane would need a second reflecting face)
+    from chainsplit.numerics.transport.box import _grid
+    assert _grid(load("confined"), tsolve._angular(load("confined"), 16), 4.0).halved() is None
