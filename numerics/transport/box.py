@@ -286,8 +286,8 @@ def solve_box(scene, ang: AngularGrid, cell: float, tol: float = 1e-10, half: bo
     its = [0]
     # BiCGSTAB rather than GMRES: about the same number of sweeps (two an iteration), without
     # GMRES's Gram-Schmidt over vectors of millions of entries, which scipy runs in a Python
-    # loop (theory_vs_mc's 90 x 180 x 132 box: 12.5 s against 15.9 s, the bottom integral the
-    # same to 1.5e-11)
+    # loop (theory_vs_mc's 90 x 180 x 132 box, whole: 12.30 s against 16.45 s, medians of 3,
+    # the same 58 sweeps, the bottom integral the same to 1.5e-11)
     x, info = bicgstab(slv.operator(), b, x0=b, rtol=tol, atol=0.0, maxiter=3000,
                        callback=lambda xk: its.__setitem__(0, its[0] + 1))
     if info:
