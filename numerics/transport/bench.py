@@ -7,17 +7,20 @@ stress ratio of the mean-field equation with merging in a layer.  For each: the 
 several resolutions (error against its finest one, or its extrapolation) and the Monte
 Carlo at several sample counts (error: its standard error, with its distance from the
 reference beside it), with the measured wall time of each, in one table and one log-log
-plot.  Then the speed targets.  All from one run on one machine.
+plot.  Then the speed targets, and the box's solve on its symmetric half against the whole
+box (medians of three, alternated).  All from one run on one machine.
 """
 from __future__ import annotations
 
 import math
+import statistics
 import time
 from pathlib import Path
 
 from ..mc.run import run
 from ..mc.scene import load
-from .solve import critical, transport
+from .box import solve_box
+from .solve import _angular, _check, critical, transport
 
 __all__ = ["transport_bench", "write_report"]
 
@@ -102,7 +105,7 @@ def transport_bench(quick: bool = False) -> dict:
                    lambda r: r.wall_forces["bottom"][-1], [(64, 4), (128, 8)], (256, 16) if quick else (192, 12),
                    mc_bottom, (4096, 16384, 65536) if quick else (4096, 16384, 65536, 262144))
     rows += _mean_field_study(quick)
-    targets = {}
+    targets = _half_box(box)
     # 2-D slab at H = H_c / 2 converged to 1e-6: the default resolution against a fine one
     s = load("confined")
     Hc = critical(s, "geometry.height")["critical_value"]
@@ -120,6 +123,22 @@ def transport_bench(quick: bool = False) -> dict:
     targets["2-D slab H_c, default grid: seconds"] = t
     targets["2-D slab H_c, default grid: relative error"] = abs(rec["critical_value"] - hc_fine) / hc_fine
     return {"rows": rows, "targets": targets}
+
+
+def _half_box(scene) -> dict:
+    """The box's fixed-source solve (eigenvalue included) on the whole box and on its
+    symmetric half, alternated three times in one run: medians and their ratio."""
+    n, c = _check(scene, None, None)
+    ang = _angular(scene, n)
+    times = {False: [], True: []}
+    for _ in range(3):
+        for half in (False, True):
+            times[half].append(_timed(lambda: solve_box(scene, ang, scene.mean_free_path / c, half=half))[1])
+    whole, half = statistics.median(times[False]), statistics.median(times[True])
+    g = scene.geometry
+    name = f"box {g.width:g} x {g.height:g}, default grid"
+    return {f"{name}, whole box: median seconds of 3": whole, f"{name}, symmetric half box: median seconds of 3": half,
+            f"{name}: half / whole": half / whole}
 
 
 def write_report(res: dict, out: Path) -> list[Path]:
