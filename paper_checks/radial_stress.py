@@ -16,7 +16,6 @@ import math
 
 import numpy as np
 
-from chainsplit.numerics.mc import tallies
 from chainsplit.numerics.mc.scene import load
 from chainsplit.theory import flamant
 
@@ -99,9 +98,9 @@ def run(ctx: Context) -> list[Check]:
     per, unsettled = [], 0
     for i in range(k):
         r = ctx.runs.run(sc, n, seed=SEED + i, workers=2)
-        f = {name: tallies.field(r.data, sc, name).mean for name in ("sigma_xx", "sigma_zz", "sigma_xz")}
+        f = {name: r.field(name).mean for name in ("sigma_xx", "sigma_zz", "sigma_xz")}
         per.append(window_sums(f, x, z, lam, windows))
-        unsettled += int(np.sum(r.data.get("unsettled", 0)))
+        unsettled += int(np.sum(r.per_sample("unsettled")))
     per = np.array(per)
     fan = [jackknife(per, lambda t, j=j: t[j, 0] / t[j, 1]) for j in range(len(windows))]
     axis = [jackknife(per, lambda t, j=j: t[j, 2] / t[j, 3]) for j in range(len(windows))]
