@@ -7,8 +7,11 @@ network's stress (sum f n n per area) is positive semi-definite, and radial only
 chains line up with the radius; so sigma_thetatheta / sigma_rr in the fan ``|x|`` <= z, in
 depth windows of 1-2, 2-4, 4-8 and 8-16 lambda, measures how far the network's stress is
 from the elastic one, and an elastic large-scale limit needs it to fall towards 0 with
-depth.  Measured on Figure 5's box (2w = 2400, two chains at +-30 deg, f_c = 1e-5) of the
-frozen network with merging, with errors from independent runs.
+depth.  Not only an isotropic elastic one: every scale-free response of a half-plane is
+radial (``theory.scale_free``: equilibrium and a free surface alone), so the same fall is
+needed for anisotropic elasticity with any moduli and for hyperbolic laws.  Measured on
+Figure 5's box (2w = 2400, two chains at +-30 deg, f_c = 1e-5) of the frozen network with
+merging, with errors from independent runs.
 """
 from __future__ import annotations
 
@@ -17,7 +20,7 @@ import math
 import numpy as np
 
 from chainsplit.numerics.mc.scene import load
-from chainsplit.theory import flamant
+from chainsplit.theory import flamant, scale_free
 
 from .common import Check, decide, plt, save, stamp
 from .simulations import Context
@@ -86,6 +89,12 @@ def _flamant_fan_ratio() -> float:
     return float((pol["sigma_thetatheta"] / pol["sigma_rr"]).subs({flamant.x: 0.3, flamant.z: 1.0, flamant.P: 1}))
 
 
+def _scale_free_shear() -> str:
+    """(s_rtheta, s_thetatheta) of every scale-free half-plane field, from the derivation."""
+    rad = scale_free.radial()
+    return f"({rad['s_rtheta']}, {rad['s_thetatheta']})"
+
+
 def run(ctx: Context) -> list[Check]:
     h, k, n = QUICK if ctx.quick else FULL
     sc = scene(h)
@@ -124,8 +133,11 @@ def run(ctx: Context) -> list[Check]:
             f"{lam:.1f} a), {k} independent runs of {n} samples (seeds {SEED}-{SEED + k - 1}, {unsettled} "
             f"samples unsettled), fields on {CELL:g}-a cells; in the fan |x| <= z: {said}. A chain "
             "network's stress is positive semi-definite: it can be radial only where its chains line up with "
-            "the radius. " + _TREND[status] + " The mean-field equation's deterministic solution is in "
-            "docs/physics.md §10.",
+            "the radius. " + _TREND[status] + f" Any scale-free response is radial too, whatever the medium "
+            f"(theory.scale_free: with sigma = (P/r) s(theta), equilibrium and a free surface give s_rtheta, "
+            f"s_thetatheta = {_scale_free_shear()}), so a ratio that does not fall approaches no elastic law "
+            "of any anisotropy and no hyperbolic one at these depths. The mean-field equation's deterministic "
+            "solution is in docs/physics.md §10.",
         figures=[fig], derived=f"0 (sigma_thetatheta / sigma_rr of Flamant's field: {elastic:g})",
         finding=("the frozen network's stress under a point load moves away from the elastic half-plane's "
                  "(radial) field with depth: sigma_thetatheta / sigma_rr rises from "

@@ -10,7 +10,7 @@ from functools import lru_cache
 
 import sympy as sp
 
-from . import elasticity, flamant, hierarchy, kernel, merging, sphere
+from . import elasticity, flamant, hierarchy, kernel, merging, scale_free, sphere
 from .indices import D
 
 
@@ -205,6 +205,7 @@ def _derive(dim: sp.Expr) -> Derivation:
                    lim["strong"]))
     st.extend(_merging_steps())
     st.extend(_flamant_steps())
+    st.extend(_scale_free_steps())
     results = {
         "dim": D, "K1": g["K1"], "K2": g["K2"], "A": sc["A"], "B": sc["B"],
         "pressure": elasticity.pressure(), "Lambda": lm["Lambda"], "M": lm["M"],
@@ -287,6 +288,27 @@ def _flamant_steps() -> list[Step]:
              sp.Tuple(*sp.symbols("sigma_rr sigma_thetatheta sigma_rtheta")), sp.Tuple(*pol.values())),
         Step("flamant_profile", r"The vertical stress at depth $h$ per unit force: the paper's $G_e$.",
              sp.Function("G_e")(fl.x, fl.h), fl.bottom_profile()),
+    ]
+
+
+def _scale_free_steps() -> list[Step]:
+    """Why the elastic field is radial (``scale_free.py``): any scale-free point response is."""
+    sf = scale_free
+    names = sp.Tuple(*(sp.Symbol(n) for n in sf.NAMES[1:]))
+    g, rad = sf.general(), sf.radial()
+    return [
+        Step("scale_free_equilibrium", r"Radial stress is not special to elasticity. With no length of its own, a "
+             r"medium's point response can only be $\sigma = (P/r)\, s(\theta)$. Equilibrium "
+             r"$\nabla\cdot\sigma = 0$, taken to polar coordinates by the chain rule, times $r^2$ along "
+             r"$(e_r, e_\theta)$; $s_{rr}$ drops out:",
+             sp.Tuple(*(sp.Symbol(rf"r^{{2}} e_{{{e}}}\cdot\nabla\cdot\sigma") for e in ("r", r"\theta"))),
+             sp.Tuple(*sf.equilibrium())),
+        Step("scale_free_general", r"Its general solution:", names, sp.Tuple(g["s_rtheta"], g["s_thetatheta"])),
+        Step("scale_free_radial", r"A surface free of traction away from the load ($\theta = \pm\pi/2$, normal "
+             r"$\pm e_\theta$) sets both constants to zero: every scale-free response of a half-plane is "
+             r"radial, elastic of any anisotropy and any $\nu$, or hyperbolic. $\sigma_{\theta\theta}/\sigma_{rr}"
+             r" \to 0$ at depth is necessary for such a large-scale limit (paper check radial_stress).",
+             names, sp.Tuple(rad["s_rtheta"], rad["s_thetatheta"])),
     ]
 
 

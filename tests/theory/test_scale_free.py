@@ -1,0 +1,66 @@
+"""Scale-free point responses of a half-plane are radial: the derivation checked against a
+Cartesian divergence computed independently, and against Flamant's field."""
+import numpy as np
+import pytest
+import sympy as sp
+
+from chainsplit.theory import flamant as fl
+from chainsplit.theory import scale_free as sf
+
+X, Z = sp.symbols("X Z", real=True)
+
+
+def _cartesian(shapes):
+    """sigma(X, Z) = s(theta) / r with theta = atan2(X, Z), built directly in Cartesian
+    coordinates (not through the module's chain rule)."""
+    r, t = sp.sqrt(X ** 2 + Z ** 2), sp.atan2(X, Z)
+    srr, srt, stt = (s.subs(sf.theta, t) for s in shapes)
+    er, et = sp.Matrix([X / r, Z / r]), sp.Matrix([Z / r, -X / r])
+    sig = (srr * er * er.T + srt * (er * et.T + et * er.T) + stt * et * et.T) / r
+    div = sp.Matrix([sp.diff(sig[0, 0], X) + sp.diff(sig[0, 1], Z), sp.diff(sig[1, 0], X) + sp.diff(sig[1, 1], Z)])
+    return [sp.lambdify((X, Z), r ** 2 * (div.T * e)[0]) for e in (er, et)], sig
+
+
+def _module(shapes):
+    """The module's equilibrium expressions with concrete shapes put in, as f(theta)."""
+    subs = dict(zip(sf.components(), shapes))
+    return [sp.lambdify(sf.theta, e.subs(subs).doit()) for e in sf.equilibrium()]
+
+
+def test_polar_equilibrium_matches_the_cartesian_divergence():
+    th = sf.theta
+    shapes = (sp.cos(th) + th ** 2, sp.sin(2 * th), sp.exp(th) / 3)   # no symmetry, nothing special
+    cart, _ = _cartesian(shapes)
+    mod = _module(shapes)
+    rng = np.random.default_rng(5)
+    for xv, zv in zip(rng.uniform(-3, 3, 12), rng.uniform(0.1, 3, 12)):
+        t = float(np.arctan2(xv, zv))
+        for c, m in zip(cart, mod):
+            assert c(xv, zv) == pytest.approx(m(t), abs=1e-10)
+
+
+def test_the_general_solution_is_in_equilibrium_and_loads_the_surface_unless_radial():
+    # C1 = 1, C2 = 0 of the general solution, put into the Cartesian divergence: zero; but
+    # on the surface it has s_rtheta != 0, so only the surface conditions make it radial
+    g = sf.general()
+    c1, c2 = sorted(set().union(*(e.free_symbols for e in g.values())) - {sf.theta}, key=str)
+    one = {c1: 1, c2: 0}
+    shapes = (sp.cos(sf.theta), g["s_rtheta"].subs(one), g["s_thetatheta"].subs(one))
+    cart, _ = _cartesian(shapes)
+    rng = np.random.default_rng(6)
+    for xv, zv in zip(rng.uniform(-3, 3, 8), rng.uniform(0.1, 3, 8)):
+        assert abs(cart[0](xv, zv)) < 1e-12 and abs(cart[1](xv, zv)) < 1e-12
+    assert shapes[1].subs(sf.theta, sp.pi / 2) != 0
+    assert sf.surface_conditions() == {c1: 0, c2: 0}
+
+
+def test_scale_free_and_free_surface_leave_only_the_radial_component():
+    assert all(sp.simplify(v) == 0 for v in sf.radial().values())
+
+
+def test_flamants_field_is_one_such_field():
+    # r sigma_rr of the elastic field depends on theta alone, and its other components vanish
+    r, t = sp.symbols("r t", positive=True)
+    pol = {k: sp.simplify(v.subs({fl.x: r * sp.sin(t), fl.z: r * sp.cos(t)})) for k, v in fl.polar().items()}
+    assert sp.simplify(sp.diff(r * pol["sigma_rr"], r)) == 0
+    assert sp.simplify(pol["sigma_thetatheta"]) == 0 and sp.simplify(pol["sigma_rtheta"]) == 0

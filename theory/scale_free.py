@@ -1,0 +1,102 @@
+"""Every scale-free point response of a half-plane is radial, whatever the medium.
+
+``flamant.py`` finds the isotropic elastic half-plane's point-load field radial
+(``sigma_thetatheta = sigma_rtheta = 0``).  That is not a property of isotropic
+elasticity, nor of any constitutive law: it follows from equilibrium and the absence of
+an intrinsic length, and it is derived here.
+
+* A vertical force P (per unit length out of the plane) on the surface of a medium with
+  no length of its own can only give ``sigma = (P / r) s(theta)``: stress has the
+  dimension of P over a length, and r is the only length.  A medium of chains has the
+  mean free path lambda, so its field is ``(P / r) S(theta, r / lambda)``; a scale-free
+  large-scale limit, if there is one, is ``S(theta, infinity) = s(theta)``.
+* Equilibrium, ``div sigma = 0``, is written in polar coordinates (r, theta), theta from the
+  downward vertical, by the chain rule from the Cartesian divergence (the Jacobian is
+  inverted here, not copied from a table).  For ``sigma = s(theta) / r`` the radial
+  component ``s_rr`` drops out, and the other two obey ``s_rtheta' = s_thetatheta``,
+  ``s_thetatheta' = -s_rtheta``: harmonic in theta, two constants.
+* A surface free of traction away from the load (theta = +-pi/2, where the surface
+  normal is +-e_theta) sets both constants to zero, so ``s_thetatheta = s_rtheta = 0``
+  at every angle.  ``s_rr(theta)`` is left free: it is what the constitutive law decides
+  (Flamant's ``2 P cos(theta) / pi``; an anisotropic elastic medium's other shape; a
+  hyperbolic medium's rays), subject only to carrying P.
+
+So ``sigma_thetatheta / sigma_rr -> 0`` at large depth is necessary for every
+scale-free continuum limit: elastic of any anisotropy and any Poisson ratio, or
+hyperbolic.  A limit with a length of its own (diffusive, with its ``sqrt(D z)``) need not
+approach it.  ``paper_checks/radial_stress.py`` measures the ratio on the frozen network.
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+
+import sympy as sp
+
+__all__ = ["r", "theta", "P", "components", "equilibrium", "general", "surface_conditions", "radial"]
+
+r = sp.Symbol("r", positive=True)
+theta = sp.Symbol("theta", real=True)   # from the downward vertical: x = r sin(theta), z = r cos(theta)
+P = sp.Symbol("P", positive=True)
+# printed names (the derivation document); results are keyed "s_rr", "s_rtheta", "s_thetatheta"
+NAMES = (r"s_{rr}", r"s_{r\theta}", r"s_{\theta\theta}")
+KEYS = ("s_rr", "s_rtheta", "s_thetatheta")
+
+
+@lru_cache(maxsize=None)
+def components() -> tuple[sp.Function, ...]:
+    """The unknown angular shapes s_rr(theta), s_rtheta(theta), s_thetatheta(theta)."""
+    return tuple(sp.Function(n)(theta) for n in NAMES)
+
+
+@lru_cache(maxsize=None)
+def _derivatives() -> tuple[tuple[sp.Expr, sp.Expr], tuple[sp.Expr, sp.Expr]]:
+    """(d/dx, d/dz) as combinations of (d/dr, d/dtheta): the rows of the inverse Jacobian
+    of x = r sin(theta), z = r cos(theta)."""
+    jac = sp.Matrix([[sp.diff(c, v) for v in (r, theta)] for c in (r * sp.sin(theta), r * sp.cos(theta))])
+    inv = sp.simplify(jac.inv())   # row i: (dr/dq_j, dtheta/dq_j) with q = (x, z) in columns
+    return (inv[0, 0], inv[1, 0]), (inv[0, 1], inv[1, 1])
+
+
+@lru_cache(maxsize=None)
+def equilibrium() -> tuple[sp.Expr, sp.Expr]:
+    """r^2 (div sigma . e_r, div sigma . e_theta) for sigma = s(theta) / r: two expressions
+    in the s's that equilibrium sets to zero."""
+    srr, srt, stt = components()
+    er = sp.Matrix([sp.sin(theta), sp.cos(theta)])      # (x, z) / r
+    et = sp.Matrix([sp.cos(theta), -sp.sin(theta)])     # (z, -x) / r, as in flamant.polar
+    sig = (srr * er * er.T + srt * (er * et.T + et * er.T) + stt * et * et.T) / r
+    (dr_x, dt_x), (dr_z, dt_z) = _derivatives()
+
+    def d(f, q):   # d f / dx (q = 0) or d f / dz (q = 1) by the chain rule
+        a, b = ((dr_x, dt_x), (dr_z, dt_z))[q]
+        return a * sp.diff(f, r) + b * sp.diff(f, theta)
+    div = sp.Matrix([d(sig[0, 0], 0) + d(sig[0, 1], 1), d(sig[1, 0], 0) + d(sig[1, 1], 1)])
+    return tuple(sp.simplify(sp.expand(r ** 2 * (div.T * e)[0])) for e in (er, et))
+
+
+@lru_cache(maxsize=None)
+def general() -> dict[str, sp.Expr]:
+    """s_rtheta and s_thetatheta solving :func:`equilibrium` (constants C1, C2); s_rr
+    does not enter it."""
+    srr, srt, stt = components()
+    eqs = [sp.Eq(e, 0) for e in equilibrium()]
+    sol = {s.lhs: s.rhs for s in sp.dsolve(eqs, [srt, stt])}
+    return {KEYS[1]: sp.simplify(sol[srt]), KEYS[2]: sp.simplify(sol[stt])}
+
+
+@lru_cache(maxsize=None)
+def surface_conditions() -> dict[sp.Symbol, sp.Expr]:
+    """The constants that leave the surface theta = +-pi/2 free of traction (both s_rtheta
+    and s_thetatheta vanish there, the normal being +-e_theta)."""
+    g = general()
+    conds = [g[k].subs(theta, t) for k in ("s_rtheta", "s_thetatheta") for t in (sp.pi / 2, -sp.pi / 2)]
+    consts = sorted(set().union(*(e.free_symbols for e in g.values())) - {theta}, key=str)
+    return sp.solve(conds, consts, dict=True)[0]
+
+
+@lru_cache(maxsize=None)
+def radial() -> dict[str, sp.Expr]:
+    """s_rtheta and s_thetatheta of a scale-free half-plane field with a free surface:
+    both zero for every theta (what the module docstring says)."""
+    sc = surface_conditions()
+    return {k: sp.simplify(v.subs(sc)) for k, v in general().items()}
