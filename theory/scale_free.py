@@ -25,6 +25,10 @@ So ``sigma_thetatheta / sigma_rr -> 0`` at large depth is necessary for every
 scale-free continuum limit: elastic of any anisotropy and any Poisson ratio, or
 hyperbolic.  A limit with a length of its own (diffusive, with its ``sqrt(D z)``) need not
 approach it.  ``paper_checks/radial_stress.py`` measures the ratio on the frozen network.
+
+The argument is two-dimensional: in a half-space, ``sigma = (P / r^2) s(theta)`` has a hoop
+component that equilibrium leaves free, and the point-load field of an isotropic elastic
+half-space is radial only at nu = 1/2.
 """
 from __future__ import annotations
 
