@@ -18,7 +18,7 @@ an intrinsic length, and it is derived here.
 * A surface free of traction away from the load (theta = +-pi/2, where the surface
   normal is +-e_theta) sets both constants to zero, so ``s_thetatheta = s_rtheta = 0``
   at every angle.  ``s_rr(theta)`` is left free: it is what the constitutive law decides
-  (Flamant's ``2 P cos(theta) / pi``; an anisotropic elastic medium's other shape; a
+  (Flamant's ``2 cos(theta) / pi``; an anisotropic elastic medium's other shape; a
   hyperbolic medium's rays), subject only to carrying P.
 
 So ``sigma_thetatheta / sigma_rr -> 0`` at large depth is necessary for every
@@ -57,14 +57,14 @@ def _derivatives() -> tuple[tuple[sp.Expr, sp.Expr], tuple[sp.Expr, sp.Expr]]:
     """(d/dx, d/dz) as combinations of (d/dr, d/dtheta): the rows of the inverse Jacobian
     of x = r sin(theta), z = r cos(theta)."""
     jac = sp.Matrix([[sp.diff(c, v) for v in (r, theta)] for c in (r * sp.sin(theta), r * sp.cos(theta))])
-    inv = sp.simplify(jac.inv())   # row i: (dr/dq_j, dtheta/dq_j) with q = (x, z) in columns
+    inv = sp.simplify(jac.inv())   # inv[i, j] = d(r, theta)_i / d(x, z)_j
     return (inv[0, 0], inv[1, 0]), (inv[0, 1], inv[1, 1])
 
 
 @lru_cache(maxsize=None)
 def equilibrium() -> tuple[sp.Expr, sp.Expr]:
-    """r^2 (div sigma . e_r, div sigma . e_theta) for sigma = s(theta) / r: two expressions
-    in the s's that equilibrium sets to zero."""
+    """r^2 (div sigma . e_r, div sigma . e_theta) for sigma = s(theta) / r (P = 1): two
+    expressions in the s's that equilibrium sets to zero."""
     srr, srt, stt = components()
     er = sp.Matrix([sp.sin(theta), sp.cos(theta)])      # (x, z) / r
     et = sp.Matrix([sp.cos(theta), -sp.sin(theta)])     # (z, -x) / r, as in flamant.polar
