@@ -36,11 +36,10 @@ from functools import lru_cache
 
 import sympy as sp
 
-__all__ = ["r", "theta", "P", "components", "equilibrium", "general", "surface_conditions", "radial"]
+__all__ = ["r", "theta", "components", "equilibrium", "general", "surface_conditions", "radial"]
 
 r = sp.Symbol("r", positive=True)
 theta = sp.Symbol("theta", real=True)   # from the downward vertical: x = r sin(theta), z = r cos(theta)
-P = sp.Symbol("P", positive=True)
 # printed names (the derivation document); results are keyed "s_rr", "s_rtheta", "s_thetatheta"
 NAMES = (r"s_{rr}", r"s_{r\theta}", r"s_{\theta\theta}")
 KEYS = ("s_rr", "s_rtheta", "s_thetatheta")
@@ -93,7 +92,7 @@ def surface_conditions() -> dict[sp.Symbol, sp.Expr]:
     """The constants that leave the surface theta = +-pi/2 free of traction (both s_rtheta
     and s_thetatheta vanish there, the normal being +-e_theta)."""
     g = general()
-    conds = [g[k].subs(theta, t) for k in ("s_rtheta", "s_thetatheta") for t in (sp.pi / 2, -sp.pi / 2)]
+    conds = [g[k].subs(theta, t) for k in KEYS[1:] for t in (sp.pi / 2, -sp.pi / 2)]
     consts = sorted(set().union(*(e.free_symbols for e in g.values())) - {theta}, key=str)
     return sp.solve(conds, consts, dict=True)[0]
 
