@@ -36,7 +36,7 @@ from functools import lru_cache
 
 import sympy as sp
 
-__all__ = ["r", "theta", "components", "equilibrium", "general", "surface_conditions", "radial"]
+__all__ = ["r", "theta", "components", "equilibrium", "general", "constants", "surface_conditions", "radial"]
 
 r = sp.Symbol("r", positive=True)
 theta = sp.Symbol("theta", real=True)   # from the downward vertical: x = r sin(theta), z = r cos(theta)
@@ -93,8 +93,13 @@ def surface_conditions() -> dict[sp.Symbol, sp.Expr]:
     and s_thetatheta vanish there, the normal being +-e_theta)."""
     g = general()
     conds = [g[k].subs(theta, t) for k in KEYS[1:] for t in (sp.pi / 2, -sp.pi / 2)]
-    consts = sorted(set().union(*(e.free_symbols for e in g.values())) - {theta}, key=str)
-    return sp.solve(conds, consts, dict=True)[0]
+    return sp.solve(conds, constants(), dict=True)[0]
+
+
+@lru_cache(maxsize=None)
+def constants() -> tuple[sp.Symbol, ...]:
+    """The integration constants of :func:`general`, sorted by name (C1, C2)."""
+    return tuple(sorted(set().union(*(e.free_symbols for e in general().values())) - {theta}, key=str))
 
 
 @lru_cache(maxsize=None)

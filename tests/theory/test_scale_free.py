@@ -18,7 +18,7 @@ def _cartesian(shapes):
     er, et = sp.Matrix([X / r, Z / r]), sp.Matrix([Z / r, -X / r])
     sig = (srr * er * er.T + srt * (er * et.T + et * er.T) + stt * et * et.T) / r
     div = sp.Matrix([sp.diff(sig[0, 0], X) + sp.diff(sig[0, 1], Z), sp.diff(sig[1, 0], X) + sp.diff(sig[1, 1], Z)])
-    return [sp.lambdify((X, Z), r ** 2 * (div.T * e)[0]) for e in (er, et)], sig
+    return [sp.lambdify((X, Z), r ** 2 * (div.T * e)[0]) for e in (er, et)]
 
 
 def _module(shapes):
@@ -30,7 +30,7 @@ def _module(shapes):
 def test_polar_equilibrium_matches_the_cartesian_divergence():
     th = sf.theta
     shapes = (sp.cos(th) + th ** 2, sp.sin(2 * th), sp.exp(th) / 3)   # no symmetry, nothing special
-    cart, _ = _cartesian(shapes)
+    cart = _cartesian(shapes)
     mod = _module(shapes)
     rng = np.random.default_rng(5)
     for xv, zv in zip(rng.uniform(-3, 3, 12), rng.uniform(0.1, 3, 12)):
@@ -43,10 +43,10 @@ def test_the_general_solution_is_in_equilibrium_and_loads_the_surface_unless_rad
     # C1 = 1, C2 = 0 of the general solution, put into the Cartesian divergence: zero; but
     # on the surface it has s_rtheta != 0, so only the surface conditions make it radial
     g = sf.general()
-    c1, c2 = sorted(set().union(*(e.free_symbols for e in g.values())) - {sf.theta}, key=str)
+    c1, c2 = sf.constants()
     one = {c1: 1, c2: 0}
     shapes = (sp.cos(sf.theta), g["s_rtheta"].subs(one), g["s_thetatheta"].subs(one))
-    cart, _ = _cartesian(shapes)
+    cart = _cartesian(shapes)
     rng = np.random.default_rng(6)
     for xv, zv in zip(rng.uniform(-3, 3, 8), rng.uniform(0.1, 3, 8)):
         assert abs(cart[0](xv, zv)) < 1e-12 and abs(cart[1](xv, zv)) < 1e-12
