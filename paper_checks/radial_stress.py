@@ -11,7 +11,8 @@ depth.  Not only an isotropic elastic one: every scale-free response of a half-p
 radial (``theory.scale_free``: equilibrium and a free surface alone), so the same fall is
 needed for anisotropic elasticity with any moduli and for hyperbolic laws.  Measured on
 Figure 5's box (2w = 2400, two chains at +-30 deg, f_c = 1e-5) of the frozen network with
-merging, with errors from independent runs.
+merging, with errors from independent runs.  (Deeper, at h = 800, the ratio is still rising
+at 16-32 lambda: docs/physics.md section 10.)
 """
 from __future__ import annotations
 

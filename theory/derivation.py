@@ -309,6 +309,14 @@ def _scale_free_steps() -> list[Step]:
              r"radial, elastic of any anisotropy and any $\nu$, or hyperbolic. $\sigma_{\theta\theta}/\sigma_{rr}"
              r" \to 0$ at depth is necessary for such a large-scale limit (paper check radial_stress).",
              names, sp.Tuple(rad["s_rtheta"], rad["s_thetatheta"])),
+        Step("scale_free_profile", r"The same from the vertical stress alone. In 2-D equilibrium fixes "
+             r"$\sigma_{xz} = -\int \partial_z \sigma_{zz}\, dx$ and $\sigma_{xx} = -\int \partial_z "
+             r"\sigma_{xz}\, dx$ (from far away, where nothing is carried); for a profile of fixed shape, "
+             r"$\sigma_{zz} = g(x/z)/z$, the integrals (in $u = x/z$) give a field whose "
+             r"$(\sigma_{xz}, \sigma_{xx}, \sigma_{\theta\theta}, \sigma_{r\theta})$ are below: radial. A hoop "
+             r"stress at depth therefore means the profile's shape, not only its width, still changes with depth.",
+             sp.Tuple(*sp.symbols("sigma_xz sigma_xx sigma_thetatheta sigma_rtheta")),
+             sp.Tuple(*(sf.self_similar()[k] for k in ("sigma_xz", "sigma_xx", "sigma_thetatheta", "sigma_rtheta")))),
     ]
 
 

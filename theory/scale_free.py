@@ -26,6 +26,16 @@ scale-free continuum limit: elastic of any anisotropy and any Poisson ratio, or
 hyperbolic.  A limit with a length of its own (diffusive, with its ``sqrt(D z)``) need not
 approach it.  ``paper_checks/radial_stress.py`` measures the ratio on the frozen network.
 
+The converse reads the same fact off a profile.  In 2-D equilibrium alone fixes
+``sigma_xz`` and ``sigma_xx`` from ``sigma_zz``: ``sigma_xz = -int d_z sigma_zz dx`` and
+``sigma_xx = -int d_z sigma_xz dx``, from far on the left where nothing is carried.  For a
+vertical stress of fixed shape, ``sigma_zz = g(x / z) / z`` (width in proportion to depth),
+the integrals are done here in ``u = x / z`` and give ``sigma_xz = u g(u) / z``,
+``sigma_xx = u^2 g(u) / z``: scale-free, and radial (:func:`self_similar`).  So a hoop
+stress ``sigma_thetatheta != 0`` at depth means the vertical stress's shape, not only its
+width, is still changing with depth; and a profile that has stopped changing shape makes
+the field radial, whatever the medium.
+
 The argument is two-dimensional: in a half-space, ``sigma = (P / r^2) s(theta)`` has a hoop
 component that equilibrium leaves free, and the point-load field of an isotropic elastic
 half-space is radial only at nu = 1/2.
@@ -36,13 +46,19 @@ from functools import lru_cache
 
 import sympy as sp
 
-__all__ = ["r", "theta", "components", "equilibrium", "general", "constants", "surface_conditions", "radial"]
+__all__ = ["r", "theta", "components", "equilibrium", "general", "constants", "surface_conditions", "radial",
+           "x", "z", "u", "g", "self_similar"]
 
 r = sp.Symbol("r", positive=True)
 theta = sp.Symbol("theta", real=True)   # from the downward vertical: x = r sin(theta), z = r cos(theta)
 # printed names (the derivation document); results are keyed "s_rr", "s_rtheta", "s_thetatheta"
 NAMES = (r"s_{rr}", r"s_{r\theta}", r"s_{\theta\theta}")
 KEYS = ("s_rr", "s_rtheta", "s_thetatheta")
+# the Cartesian frame of :func:`self_similar`: x across, z down, u = x / z, the profile g(u)
+x = sp.Symbol("x", real=True)
+z = sp.Symbol("z", positive=True)
+u = sp.Symbol("u", real=True)
+g = sp.Function("g")
 
 
 @lru_cache(maxsize=None)
@@ -108,3 +124,30 @@ def radial() -> dict[str, sp.Expr]:
     both zero for every theta (what the module docstring says)."""
     sc = surface_conditions()
     return {k: sp.simplify(v.subs(sc)) for k, v in general().items()}
+
+
+def _across(field: sp.Expr) -> sp.Expr:
+    """``-int_{-inf}^x d_z field dx'`` for a field of x / z and z, integrated in u = x' / z
+    (dx' = z du).  The antiderivative SymPy finds vanishes at u -> -inf when ``u^2 g(u)``
+    does (a profile that falls faster than ``1/u^2``, as a finite load's does), so it is the
+    definite integral from the far left."""
+    integrand = sp.simplify((sp.diff(field, z) * z).subs(x, z * u).doit())
+    return sp.simplify(-sp.integrate(integrand, u).subs(u, x / z))
+
+
+@lru_cache(maxsize=None)
+def self_similar() -> dict[str, sp.Expr]:
+    """The 2-D stress field of a vertical stress of fixed shape, ``sigma_zz = g(x/z) / z``,
+    from equilibrium alone (``d_x sigma_xz + d_z sigma_zz = 0``, ``d_x sigma_xx + d_z sigma_xz
+    = 0``, nothing carried far away): keys ``sigma_zz``, ``sigma_xz``, ``sigma_xx`` (in x, z and
+    the unknown profile g) and its polar ``sigma_thetatheta``, ``sigma_rtheta`` about the load
+    point (theta from the downward vertical), both zero for every g."""
+    szz = g(x / z) / z
+    sxz = _across(szz)
+    sxx = _across(sxz)
+    rr = sp.sqrt(x ** 2 + z ** 2)
+    sn, cs = x / rr, z / rr
+    stt = sxx * cs ** 2 - 2 * sxz * sn * cs + szz * sn ** 2
+    srt = (sxx - szz) * sn * cs + sxz * (cs ** 2 - sn ** 2)
+    return {"sigma_zz": szz, "sigma_xz": sxz, "sigma_xx": sxx,
+            "sigma_thetatheta": sp.simplify(stt), "sigma_rtheta": sp.simplify(srt)}

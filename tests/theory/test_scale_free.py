@@ -64,3 +64,25 @@ def test_flamants_field_is_one_such_field():
     pol = {k: sp.simplify(v.subs({fl.x: r * sp.sin(t), fl.z: r * sp.cos(t)})) for k, v in fl.polar().items()}
     assert sp.simplify(sp.diff(r * pol["sigma_rr"], r)) == 0
     assert sp.simplify(pol["sigma_thetatheta"]) == 0 and sp.simplify(pol["sigma_rtheta"]) == 0
+
+
+def test_a_self_similar_profile_gives_a_field_in_equilibrium_and_radial():
+    # the module's integrals, differentiated back in Cartesian coordinates for an unknown g:
+    # both equilibrium equations vanish identically, and the field is radial
+    f = sf.self_similar()
+    sxx, sxz, szz = f["sigma_xx"], f["sigma_xz"], f["sigma_zz"]
+    assert sp.simplify(sp.diff(sxx, sf.x) + sp.diff(sxz, sf.z)) == 0
+    assert sp.simplify(sp.diff(sxz, sf.x) + sp.diff(szz, sf.z)) == 0
+    assert f["sigma_thetatheta"] == 0 and f["sigma_rtheta"] == 0
+
+
+def test_flamants_profile_gives_back_flamants_field():
+    # Flamant's sigma_zz (from its Airy function) has a fixed shape, z sigma_zz = g(x/z):
+    # the module, given that g alone, must return Flamant's sigma_xz and sigma_xx
+    el = {k: v.subs(fl.P, 1).subs({fl.x: sf.x, fl.z: sf.z}) for k, v in fl.stress().items()}
+    g_fl = sp.simplify((sf.z * el["sigma_zz"]).subs(sf.x, sf.u * sf.z))
+    assert sf.z not in g_fl.free_symbols   # a fixed shape indeed
+    f = sf.self_similar()
+    for key in ("sigma_xz", "sigma_xx"):
+        got = f[key].replace(sf.g, sp.Lambda(sf.u, g_fl))
+        assert sp.simplify(got - el[key]) == 0, key
