@@ -52,9 +52,14 @@ def stress(phi: sp.Expr | None = None) -> dict[str, sp.Expr]:
 
 @lru_cache(maxsize=None)
 def polar() -> dict[str, sp.Expr]:
-    """sigma_rr, sigma_thetatheta, sigma_rtheta: the Cartesian field rotated onto the radius
-    (unit vectors e_r = (x, z) / r, e_theta = (z, -x) / r)."""
-    s = stress()
+    """sigma_rr, sigma_thetatheta, sigma_rtheta of Flamant's field (:func:`to_polar`)."""
+    return to_polar(stress())
+
+
+def to_polar(s: dict[str, sp.Expr]) -> dict[str, sp.Expr]:
+    """sigma_rr, sigma_thetatheta, sigma_rtheta of a Cartesian field ``s`` (keys sigma_xx,
+    sigma_zz, sigma_xz, in x and z) rotated onto the radius about the origin (unit vectors
+    e_r = (x, z) / r, e_theta = (z, -x) / r), simplified."""
     r = sp.sqrt(x ** 2 + z ** 2)
     er, et = (x / r, z / r), (z / r, -x / r)
 

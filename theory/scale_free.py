@@ -46,6 +46,8 @@ from functools import lru_cache
 
 import sympy as sp
 
+from . import flamant
+
 __all__ = ["r", "theta", "components", "equilibrium", "general", "constants", "surface_conditions", "radial",
            "x", "z", "u", "g", "self_similar"]
 
@@ -54,9 +56,8 @@ theta = sp.Symbol("theta", real=True)   # from the downward vertical: x = r sin(
 # printed names (the derivation document); results are keyed "s_rr", "s_rtheta", "s_thetatheta"
 NAMES = (r"s_{rr}", r"s_{r\theta}", r"s_{\theta\theta}")
 KEYS = ("s_rr", "s_rtheta", "s_thetatheta")
-# the Cartesian frame of :func:`self_similar`: x across, z down, u = x / z, the profile g(u)
-x = sp.Symbol("x", real=True)
-z = sp.Symbol("z", positive=True)
+# the Cartesian frame of :func:`self_similar` (flamant's): x across, z down, u = x / z, the profile g(u)
+x, z = flamant.x, flamant.z
 u = sp.Symbol("u", real=True)
 g = sp.Function("g")
 
@@ -82,7 +83,7 @@ def equilibrium() -> tuple[sp.Expr, sp.Expr]:
     expressions in the s's that equilibrium sets to zero."""
     srr, srt, stt = components()
     er = sp.Matrix([sp.sin(theta), sp.cos(theta)])      # (x, z) / r
-    et = sp.Matrix([sp.cos(theta), -sp.sin(theta)])     # (z, -x) / r, as in flamant.polar
+    et = sp.Matrix([sp.cos(theta), -sp.sin(theta)])     # (z, -x) / r, as in flamant.to_polar
     sig = (srr * er * er.T + srt * (er * et.T + et * er.T) + stt * et * et.T) / r
     (dr_x, dt_x), (dr_z, dt_z) = _derivatives()
 
@@ -145,9 +146,6 @@ def self_similar() -> dict[str, sp.Expr]:
     szz = g(x / z) / z
     sxz = _across(szz)
     sxx = _across(sxz)
-    rr = sp.sqrt(x ** 2 + z ** 2)
-    sn, cs = x / rr, z / rr
-    stt = sxx * cs ** 2 - 2 * sxz * sn * cs + szz * sn ** 2
-    srt = (sxx - szz) * sn * cs + sxz * (cs ** 2 - sn ** 2)
+    pol = flamant.to_polar({"sigma_xx": sxx, "sigma_zz": szz, "sigma_xz": sxz})
     return {"sigma_zz": szz, "sigma_xz": sxz, "sigma_xx": sxx,
-            "sigma_thetatheta": sp.simplify(stt), "sigma_rtheta": sp.simplify(srt)}
+            "sigma_thetatheta": pol["sigma_thetatheta"], "sigma_rtheta": pol["sigma_rtheta"]}

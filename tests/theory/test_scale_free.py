@@ -79,7 +79,7 @@ def test_a_self_similar_profile_gives_a_field_in_equilibrium_and_radial():
 def test_flamants_profile_gives_back_flamants_field():
     # Flamant's sigma_zz (from its Airy function) has a fixed shape, z sigma_zz = g(x/z):
     # the module, given that g alone, must return Flamant's sigma_xz and sigma_xx
-    el = {k: v.subs(fl.P, 1).subs({fl.x: sf.x, fl.z: sf.z}) for k, v in fl.stress().items()}
+    el = {k: v.subs(fl.P, 1) for k, v in fl.stress().items()}   # (sf.x, sf.z are flamant's symbols)
     g_fl = sp.simplify((sf.z * el["sigma_zz"]).subs(sf.x, sf.u * sf.z))
     assert sf.z not in g_fl.free_symbols   # a fixed shape indeed
     f = sf.self_similar()
