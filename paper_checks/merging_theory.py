@@ -542,7 +542,7 @@ def _box(ctx: Context) -> list[Check]:
     over = tuple(o for o in MF_POINT if "mf_samples" not in o) + (f"medium.mf_samples={BOX_MF_SAMPLES}",)
 
     def solve(sc, dx, grid=BOX_GRID):
-        params = {"scene": sc.to_dict(), "grid": asdict(grid), "dx": dx}
+        params = {"scene": sc.to_dict(), "grid": asdict(grid), "dx": dx, "half": True}
         return ctx.runs.solved("mean-field-box", params, lambda: solve_scene_box(
             sc, grid, dx_over_lambda=dx / sc.mean_free_path))
 

@@ -8,7 +8,7 @@ several resolutions (error against its finest one, or its extrapolation) and the
 Carlo at several sample counts (error: its standard error, with its distance from the
 reference beside it), with the measured wall time of each, in one table and one log-log
 plot.  Then the speed targets, and the box's solve on its symmetric half against the whole
-box (medians of three, alternated).  All from one run on one machine.
+box (medians of three, alternated), for the linear equation and for the mean-field one.  All from one run on one machine.
 """
 from __future__ import annotations
 
@@ -106,6 +106,7 @@ def transport_bench(quick: bool = False) -> dict:
                    mc_bottom, (4096, 16384, 65536) if quick else (4096, 16384, 65536, 262144))
     rows += _mean_field_study(quick)
     targets = _half_box(box)
+    targets |= _half_merging_box(quick)
     # 2-D slab at H = H_c / 2 converged to 1e-6: the default resolution against a fine one
     s = load("confined")
     Hc = critical(s, "geometry.height")["critical_value"]
@@ -139,6 +140,26 @@ def _half_box(scene) -> dict:
     name = f"box {g.width:g} x {g.height:g}, default grid"
     return {f"{name}, whole box: median seconds of 3": whole, f"{name}, symmetric half box: median seconds of 3": half,
             f"{name}: half / whole": half / whole}
+
+
+def _half_merging_box(quick: bool) -> dict:
+    """The mean-field equation's box solver under Figure 5's point load (h = 50, 2w = 600
+    with --quick, else 2400; columns of 10 a) on the whole box and on its mirrored half,
+    alternated three times in one run: medians, their ratio, and the two bottom integrals'
+    difference (the whole box's kernel is symmetric only to its draws' sampling)."""
+    from .merging_box import BOX_GRID, solve_scene_box
+    w = 600.0 if quick else 2400.0
+    sc = load("fig5", ["geometry.height=50", f"geometry.width={w:g}", "medium.kind=mean-field"])
+    times, sols = {False: [], True: []}, {}
+    for _ in range(3):
+        for half in (False, True):
+            sols[half] = solve_scene_box(sc, BOX_GRID, dx_over_lambda=10.0 / sc.mean_free_path, half=half)
+            times[half].append(sols[half].seconds)
+    whole, half = statistics.median(times[False]), statistics.median(times[True])
+    name = f"mean-field box {w:g} x 50, columns of 10 a"
+    return {f"{name}, whole box: median seconds of 3": whole, f"{name}, mirrored half: median seconds of 3": half,
+            f"{name}: half / whole": half / whole,
+            f"{name}: bottom integral, half - whole": sols[True].bottom_integral - sols[False].bottom_integral}
 
 
 def write_report(res: dict, out: Path) -> list[Path]:

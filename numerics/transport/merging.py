@@ -119,18 +119,23 @@ class MergeSlab:
                                  for h in self.history], "wall_seconds": round(self.seconds, 3)}
 
 
-def _split_kernel(law, theta_max: float, grid: MergeGrid, dth: float):
+def _split_kernel(law, theta_max: float, grid: MergeGrid, dth: float, symmetric: bool = False):
     """Shifts (angle bins, log f bins) of the two children on the grid, with their
     weights (2 in all: number-weighted), tabulated from the law's own draws.
 
     A child between bins is shared between its two neighbours in angle (linearly) and in
     force (so that its expected force is exact, not rounded): on a coarse grid rounding
-    to the nearest bin loses force at every split.
+    to the nearest bin loses force at every split.  ``symmetric``: each draw is taken
+    together with its mirror image (x -> -x), each at half weight, so that the kernel is
+    mirror-symmetric to rounding and not only to its draws' sampling (every 2-D split is
+    mirror-symmetric in distribution: the sampler draws its orientation at random).
     """
     rng = np.random.Generator(np.random.SFC64(KERNEL_SEED))
     parent = np.zeros((KERNEL_DRAWS, 2))
     parent[:, 1] = 1.0
     w, kids = law.children(rng, parent, theta_max, 2)
+    if symmetric:
+        w, kids = np.concatenate([w, w]), np.concatenate([kids, kids * np.array([-1.0, 1.0])])
     s_th = np.arctan2(kids[..., 0], kids[..., 1]).ravel() / dth
     s_f = np.log10(w.ravel()) * grid.per_decade
     keys, weights = [], []
@@ -141,7 +146,7 @@ def _split_kernel(law, theta_max: float, grid: MergeGrid, dth: float):
     off = int(k[1].min())
     span = int(k[1].max()) - off + 1
     flat, inv = np.unique((k[0] * span + (k[1] - off)), return_inverse=True)   # one integer key: fast
-    wt = np.bincount(inv, weights=np.concatenate(weights)) / KERNEL_DRAWS
+    wt = np.bincount(inv, weights=np.concatenate(weights)) / w.shape[0]
     return flat // span, flat % span + off, wt
 
 

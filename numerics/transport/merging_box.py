@@ -27,7 +27,11 @@ row are iterated there (``merging.INNER`` times, starting from the last pass's),
 going up are swept from the bottom and lagged by one pass, and passes repeat until mu
 changes by less than ``tol`` in every cell and the forces leaving (bottom, sides, top,
 dropped) are within ``tol_force`` of their limit, as in the slab.  Walls absorb, or the
-sides are periodic.
+sides are periodic.  A point load between absorbing walls is solved on the right half, the
+side at the load a mirror that reflects every chain into the mirror image of its direction
+(the angle grid is symmetric about the vertical, and the split kernel is tabulated from its
+draws and their mirror images): half the columns, the whole box's solution (a test holds
+the two to rounding).
 
 Approximations beyond the slab's (all resolution): the cells' size (refining dx and dz is
 the check), and cells whose merging arrivals carry less than ``floor`` of the load's force
@@ -68,7 +72,8 @@ class MergeBox:
     leaving per unit load: ``bottom_integral``, ``side_force``, ``top_force``,
     ``dropped_force`` (below the cutoff, and the merges of the cells under ``floor``);
     ``passes``, ``change`` (the last change of mu), ``history`` per pass (change of mu,
-    bottom, sides, top, dropped), ``converged``, ``force_error`` as in ``MergeSlab``."""
+    bottom, sides, top, dropped), ``converged``, ``force_error`` as in ``MergeSlab``;
+    ``mirrored``: solved on the right half with a mirror at x = 0 and unfolded."""
 
     x: np.ndarray
     z: np.ndarray
@@ -88,6 +93,7 @@ class MergeBox:
     converged: bool = True
     force_error: float = 0.0
     sigma_xz: np.ndarray | None = None
+    mirrored: bool = False
 
     def width(self, window: float = 3.0) -> float:
         """RMS half-width sqrt(<x^2>) of the bottom profile on ``|x| <= window h`` (units of a)."""
@@ -103,6 +109,7 @@ class MergeBox:
                 "rms_width_3h": self.width(), "x": self.x.tolist(), "bottom_profile": self.bottom.tolist(),
                 "z": self.z.tolist(), "mu_max": float(self.mu.max()),
                 "passes": self.passes, "converged": self.converged, "last_change_mu": self.change,
+                "mirrored_half": self.mirrored,
                 "force_error": self.force_error if math.isfinite(self.force_error) else None,
                 "pass_history": [dict(zip(("change_mu", "bottom_integral", "side_force_z", "top_force_z",
                                            "dropped_force"), h)) for h in self.history],
@@ -189,10 +196,12 @@ def _tables(theta: np.ndarray, dx: float, dz: float, lam: float):
 
 
 @kernel
-def _move(src, lo, wts, nk, periodic, out, gone):  # pragma: no cover - compiled
+def _move(src, lo, wts, nk, periodic, mirror, out, gone):  # pragma: no cover - compiled
     """out[i + lo[t] + k, t, :] += wts[t, k] src[i, t, :]: the chains of every column moved
     sideways by the transfer's offsets; with absorbing sides the chains moved past a wall
-    are added to ``gone`` (angles, force bins) instead."""
+    are added to ``gone`` (angles, force bins) instead.  ``mirror``: the left side reflects,
+    a chain moved to column -1 - i landing in column i in the mirror image of its direction
+    (index nth - 1 - t: the angle grid is symmetric about the vertical)."""
     nx, nth, nf = src.shape
     for t in range(nth):
         for i in range(nx):
@@ -208,29 +217,43 @@ def _move(src, lo, wts, nk, periodic, out, gone):  # pragma: no cover - compiled
                 if w == 0.0:
                     continue
                 ii = i + lo[t] + k
+                tt = t
+                if mirror and ii < 0:
+                    ii, tt = -1 - ii, nth - 1 - t
                 if ii < 0 or ii >= nx:
                     if periodic:
                         ii %= nx
                     else:
                         for f in range(nf):
-                            gone[t, f] += w * src[i, t, f]
+                            gone[tt, f] += w * src[i, t, f]
                         continue
                 for f in range(nf):
-                    out[ii, t, f] += w * src[i, t, f]
+                    out[ii, tt, f] += w * src[i, t, f]
 
 
-def _apply(table, src, periodic, gone):
+def _apply(table, src, periodic, gone, mirror=False):
     out = np.zeros(src.shape)
-    _move(src, table[0], table[1], table[2], periodic, out, gone)
+    _move(src, table[0], table[1], table[2], periodic, mirror, out, gone)
     return out
 
 
 def solve_merging_box(law, theta_max: float, height: float, width: float, lam: float, rho: float,
                       beams: list[Beam], cutoff: float, grid: MergeGrid = BOX_GRID, dx_over_lambda: float | None = None,
                       periodic: bool = False, tol: float = 2e-3, max_passes: int = 100, tol_force: float = 2e-3,
-                      floor: float = 1e-7, prune: float = 1e-7, reuse: float = 1e-4) -> MergeBox:
+                      floor: float = 1e-7, prune: float = 1e-7, reuse: float = 1e-4, mirror: bool = False,
+                      symmetric_kernel: bool | None = None) -> MergeBox:
     """The box [0, ``width``] x [0, ``height``] under the chains ``beams``, absorbing top
-    and bottom, the sides absorbing or ``periodic``.
+    and bottom, the sides absorbing or ``periodic``; with ``mirror`` the right half of a
+    box symmetric about x = 0.
+
+    ``mirror``: the left side x = 0 reflects every chain into the mirror image of its
+    direction, which holds exactly the solutions symmetric about x = 0 on half the columns
+    (the solution of a symmetric load is symmetric, and the equation's terms map mirror
+    images onto mirror images); the beams then start at ``x0`` >= 0 from the mirror and
+    point down or to the right, the mirror images of the load's other chains.  The
+    solution is returned unfolded on the whole box [-``width``, ``width``] (``x`` from the
+    mirror, the left half the mirror image: ``sigma_xz`` changes sign), per unit of the
+    whole load (twice the beams').
 
     Parameters
     ----------
@@ -250,6 +273,10 @@ def solve_merging_box(law, theta_max: float, height: float, width: float, lam: f
         of its merges, in [0, 1e-3] (the slab keeps 1e-10; the box has thousands of cells)
     floor : cells whose merging arrivals carry less force than this (per unit load)
         skip their merges (that force booked as dropped), in [0, 1e-3]
+    mirror : the half box with a reflecting left side (above); absorbing right side only
+    symmetric_kernel : the split kernel tabulated from its draws and their mirror images
+        (``merging._split_kernel``; default: ``mirror``, which needs it to be symmetric to
+        rounding as the whole box is only to its draws' sampling)
     """
     check_passes({"height": height, "width": width, "lam": lam, "rho": rho, "tol": tol, "tol_force": tol_force},
                  max_passes)
@@ -269,6 +296,12 @@ def solve_merging_box(law, theta_max: float, height: float, width: float, lam: f
         raise ValueError(f"prune = {prune!r} is not allowed: in [0, 1e-3]")
     if not 0 <= floor <= 1e-3:
         raise ValueError(f"floor = {floor!r} is not allowed: in [0, 1e-3]")
+    if mirror and periodic:
+        raise ValueError("mirror = True is not allowed with periodic sides: the half box's right side absorbs")
+    for bm in beams if mirror else ():
+        if bm.x0 < 0 or bm.theta < 0:
+            raise ValueError(f"a beam at x0 = {bm.x0!r}, theta = {bm.theta!r} is not allowed in a mirrored half box: "
+                             "x0 >= 0 and theta in [0, pi/2) (its mirror image is the load's other half)")
     t0 = time.perf_counter()
     nth, pd = grid.n_theta, grid.per_decade
     dth = 2 * math.pi / nth
@@ -281,7 +314,7 @@ def solve_merging_box(law, theta_max: float, height: float, width: float, lam: f
     c = np.cos(theta)
     down = c > 0
     enter_arr, enter_exit, born_arr, born_exit = _tables(theta, dx, dz, lam)
-    kth, kf, kw = _split_kernel(law, theta_max, grid, dth)
+    kth, kf, kw = _split_kernel(law, theta_max, grid, dth, mirror if symmetric_kernel is None else symmetric_kernel)
     tab = _pair_table(nth, f, lf0, pd)
     fz = c[:, None] * f[None, :]
     load = sum(b.count * b.force * math.cos(b.theta) for b in beams)
@@ -302,26 +335,26 @@ def solve_merging_box(law, theta_max: float, height: float, width: float, lam: f
         phi = np.zeros((nx, nth, nf))
         new_mu = np.empty((nz, nx))
         for j in range(nz):
-            top = _apply(enter_arr, phi, periodic, gone) + src_arr[j] + lag_up[j]
+            top = _apply(enter_arr, phi, periodic, gone, mirror) + src_arr[j] + lag_up[j]
             own = lag_within[j]
             for it in range(INNER):
                 a = top + own
                 m = a.sum(axis=(1, 2)) / area
                 b, mg, lost = _row_births(a, m, kth, kf, kw, f, tab, pd, floor * load, fz, prune, memos[j], reuse)
                 # only the last evaluation's births fly on: the earlier ones' wall losses are not booked
-                own = _apply(born_arr, b, periodic, gone if it == INNER - 1 else np.zeros_like(gone))
+                own = _apply(born_arr, b, periodic, gone if it == INNER - 1 else np.zeros_like(gone), mirror)
             arrivals[j], new_mu[j], merges[j] = a, m, mg
             dropped += lost
             bd = np.where(down[None, :, None], b, 0.0)
-            phi = _apply(enter_exit, phi, periodic, gone) + _apply(born_exit, bd, periodic, gone)
+            phi = _apply(enter_exit, phi, periodic, gone, mirror) + _apply(born_exit, bd, periodic, gone, mirror)
             within[j] = own
-            up_birth[j] = _apply(born_exit, b - bd, periodic, gone)
+            up_birth[j] = _apply(born_exit, b - bd, periodic, gone, mirror)
         bottom = phi
         up = np.zeros((nx, nth, nf))
         up_arr = np.zeros(shape)
         for j in range(nz - 1, -1, -1):
-            up_arr[j] = _apply(enter_arr, up, periodic, gone)
-            up = _apply(enter_exit, up, periodic, gone) + up_birth[j]
+            up_arr[j] = _apply(enter_arr, up, periodic, gone, mirror)
+            up = _apply(enter_exit, up, periodic, gone, mirror) + up_birth[j]
         lag_within, lag_up = within, up_arr
         change = float(np.max(np.abs(new_mu - mu)))
         mu = new_mu
@@ -334,12 +367,23 @@ def solve_merging_box(law, theta_max: float, height: float, width: float, lam: f
     sxx = np.einsum("jitf,tf->ji", n, (np.sin(theta) ** 2)[:, None] * f[None, :])
     szz = np.einsum("jitf,tf->ji", n, (c ** 2)[:, None] * f[None, :])
     sxz = np.einsum("jitf,tf->ji", n, (np.sin(theta) * c)[:, None] * f[None, :])
-    prof = (np.einsum("itf,tf->i", bottom, fz) + src_bottom) / (dx * load)
-    return MergeBox(x=(np.arange(nx) + 0.5) * dx - width / 2, z=(np.arange(nz) + 0.5) * dz, mu=mu,
-                    merge=merges / area, sigma_xx=sxx / load, sigma_zz=szz / load, sigma_xz=sxz / load, bottom=prof,
+    prof = (np.einsum("itf,tf->i", bottom, fz) + src_bottom) / dx   # force per unit width
+    x = (np.arange(nx) + 0.5) * dx - width / 2
+    merge, whole = merges / area, load
+    if mirror:
+        # unfold: the left half the mirror image, every density per unit of the whole load
+        # (twice the half's; the forces leaving, as fractions of the load, are unchanged)
+        x = x + width / 2
+        x = np.concatenate([-x[::-1], x])
+        whole = 2 * load
+        mu, merge, sxx, szz, prof = (np.concatenate([v[..., ::-1], v], axis=-1) for v in (mu, merge, sxx, szz, prof))
+        sxz = np.concatenate([-sxz[:, ::-1], sxz], axis=1)
+    return MergeBox(x=x, z=(np.arange(nz) + 0.5) * dz, mu=mu, merge=merge, sigma_xx=sxx / whole,
+                    sigma_zz=szz / whole, sigma_xz=sxz / whole, bottom=prof / whole,
                     bottom_integral=forces[0], side_force=forces[1], top_force=forces[2], dropped_force=forces[3],
                     passes=passes, change=change, seconds=time.perf_counter() - t0, history=tuple(history),
-                    converged=bool(change <= tol and dforce <= tol_force), force_error=float(dforce))
+                    converged=bool(change <= tol and dforce <= tol_force), force_error=float(dforce),
+                    mirrored=mirror)
 
 
 class _Memo:
@@ -427,11 +471,20 @@ def _beam_arrivals(beams, theta, f, lf0, pd, nx, nz, dx, dz, lam, periodic):
     return arr, bottom, side
 
 
-def solve_scene_box(scene, grid: MergeGrid = BOX_GRID, dx_over_lambda: float | None = None, **kw) -> MergeBox:
+def solve_scene_box(scene, grid: MergeGrid = BOX_GRID, dx_over_lambda: float | None = None, half: bool = True,
+                    **kw) -> MergeBox:
     """A 2-D mean-field scene in its box, under its source: two chains at +-theta0 from the
     top centre, one vertical chain there, or a uniform comb (one vertical beam per column,
     ``dx / spacing`` chains each).  The force grid reaches at least 4 times the load (``grid.f_max``
-    raised if below)."""
+    raised if below).
+
+    ``half``: a point load (two chains or one vertical chain) between absorbing sides is
+    solved on the right half with a mirror at the load (``solve_merging_box``'s ``mirror``),
+    2 round(w / (2 dx)) columns in all, at about half the cost; the vertical chain is then
+    shared between the two columns beside the load.  The whole box (``half`` False) keeps
+    the kernel's draws as they are, so its solution is symmetric only to their sampling:
+    the two differ by that (docs/physics.md §9 measures by how much).  Ignored for a
+    uniform load or periodic sides."""
     g, src = scene.geometry, scene.source
     check_scene(scene)
     if g.dim != 2:
@@ -440,11 +493,13 @@ def solve_scene_box(scene, grid: MergeGrid = BOX_GRID, dx_over_lambda: float | N
     # a point load's chains carry forces of order the load, and merges add them: the force
     # grid must reach above the load (above f_max a chain is kept in the top bin, losing force)
     grid = replace(grid, f_max=max(grid.f_max, 4.0 * F))
+    mirror = half and src.kind in ("two-chains", "vertical") and g.sides != "periodic"
     if src.kind == "two-chains":
         th = scene.theta0
         beams = [Beam(w / 2, th, 1.0, F / (2 * math.cos(th))), Beam(w / 2, -th, 1.0, F / (2 * math.cos(th)))]
+        beams = [Beam(0.0, th, 1.0, beams[0].force)] if mirror else beams
     elif src.kind == "vertical":
-        beams = [Beam(w / 2, 0.0, 1.0, F)]
+        beams = [Beam(0.0, 0.0, 0.5, F)] if mirror else [Beam(w / 2, 0.0, 1.0, F)]
     elif src.kind == "uniform":
         lam = scene.mean_free_path
         dxl = grid.dz_over_lambda if dx_over_lambda is None else dx_over_lambda
@@ -453,6 +508,6 @@ def solve_scene_box(scene, grid: MergeGrid = BOX_GRID, dx_over_lambda: float | N
         beams = [Beam((i + 0.5) * dx, 0.0, dx / src.spacing, F * src.spacing / w) for i in range(nx)]
     else:
         raise ValueError(f"source.kind = {src.kind!r}: the box solver takes 'two-chains', 'vertical' or 'uniform'")
-    return solve_merging_box(scene.law, scene.theta_max, g.height, w, scene.mean_free_path,
+    return solve_merging_box(scene.law, scene.theta_max, g.height, w / 2 if mirror else w, scene.mean_free_path,
                              scene.medium.defect_density, beams, scene.effects.cutoff, grid, dx_over_lambda,
-                             periodic=g.sides == "periodic", **kw)
+                             periodic=g.sides == "periodic", mirror=mirror, **kw)

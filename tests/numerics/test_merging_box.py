@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -71,12 +72,13 @@ def test_periodic_box_under_a_uniform_load_is_the_slab():
 
 
 def test_point_load_in_a_thin_box_closes_its_ledger_and_loses_force_at_the_walls():
-    """Two chains at +-30 deg in a narrow, thin box: the bottom profile is symmetric about the
-    load to the split kernel's sampling (its draws are not mirror images), the walls take
-    force, and the forces leaving add up to the load within the grid's loss (each split
-    shares its children between angle bins: about 1 % per mean free path on this grid)."""
+    """Two chains at +-30 deg in a narrow, thin box, solved whole: the bottom profile is
+    symmetric about the load to the split kernel's sampling (its draws are not mirror
+    images), the walls take force, and the forces leaving add up to the load within the
+    grid's loss (each split shares its children between angle bins: about 1 % per mean free
+    path on this grid)."""
     sc = load("fig5", ["geometry.height=20", "geometry.width=40", "medium.kind=mean-field"])
-    box = solve_scene_box(sc, MergeGrid(15, 2, dz_over_lambda=0.5))
+    box = solve_scene_box(sc, MergeGrid(15, 2, dz_over_lambda=0.5), half=False)
     assert box.converged
     total = box.bottom_integral + box.side_force + box.top_force + box.dropped_force
     assert 0.97 < total <= 1.0 + 1e-9
@@ -89,6 +91,38 @@ def test_point_load_in_a_thin_box_closes_its_ledger_and_loses_force_at_the_walls
     sxx, szz, sxz = box.sigma_xx, box.sigma_zz, box.sigma_xz
     assert np.all(sxz ** 2 <= sxx * szz * (1 + 1e-12) + 1e-300)
     assert np.all(sxz[:, mid:].sum(axis=1) > 0) and np.all(sxz[:, :mid].sum(axis=1) < 0)
+
+
+@pytest.mark.parametrize("source", ["two-chains", "vertical"])
+def test_mirrored_half_box_is_the_whole_box(source):
+    """The half box with a reflecting side at the load, unfolded, against the whole box
+    solved with the same (mirror-symmetric) split kernel and the load's chains placed as the
+    half's mirror images: the same equation on twice the columns by an independent path
+    (chains crossing the centre line move on instead of being reflected), so every cell and
+    every force leaving agrees to rounding.  Merges are evaluated in every cell (floor 0,
+    reuse 0), so that no threshold can treat a cell and its mirror image differently."""
+    H, W = 20.0, 40.0
+    sc = load("fig5", [f"geometry.height={H}", f"geometry.width={W}", "medium.kind=mean-field",
+                       f"source.kind={source}"])
+    grid = MergeGrid(15, 2, dz_over_lambda=0.5)
+    kw = {"floor": 0.0, "prune": 1e-10, "reuse": 0.0}
+    half = solve_scene_box(sc, grid, **kw)
+    F = sc.source.force
+    if source == "two-chains":
+        fb = F / (2 * math.cos(sc.theta0))
+        beams = [Beam(W / 2, sc.theta0, 1.0, fb), Beam(W / 2, -sc.theta0, 1.0, fb)]
+    else:   # the half's chain at the load and its mirror image, in the columns either side
+        beams = [Beam(W / 2, 0.0, 0.5, F), Beam(W / 2 - 1e-9, 0.0, 0.5, F)]
+    whole = solve_merging_box(sc.law, sc.theta_max, H, W, sc.mean_free_path, sc.medium.defect_density, beams,
+                              sc.effects.cutoff, replace(grid, f_max=4.0 * F), symmetric_kernel=True, **kw)
+    assert half.x.size == whole.x.size == 4 and half.passes == whole.passes
+    assert np.max(np.abs(half.x - whole.x)) < 1e-12
+    for key in ("mu", "merge", "sigma_xx", "sigma_zz", "sigma_xz", "bottom"):
+        a, b = getattr(half, key), getattr(whole, key)
+        assert np.max(np.abs(a - b)) < 1e-12 * np.max(np.abs(b)), key
+    for key in ("bottom_integral", "side_force", "top_force", "dropped_force"):
+        assert getattr(half, key) == pytest.approx(getattr(whole, key), rel=1e-11, abs=1e-15), key
+    assert half.side_force > 1e-3   # the walls are reached: the unfolded right wall is the whole box's two
 
 
 def test_bad_input_is_refused_by_name():
@@ -105,3 +139,8 @@ def test_bad_input_is_refused_by_name():
         solve_scene_box(load("fig5", ["geometry.height=20"]))
     with pytest.raises(ValueError, match="beams"):
         solve_merging_box(LAW, 0.5, 20.0, 100.0, LAM, RHO, [], 1e-5)
+    with pytest.raises(ValueError, match="mirror"):
+        solve_merging_box(LAW, 0.5, 20.0, 100.0, LAM, RHO, [Beam(0.0, 0.5, 1.0, 0.5)], 1e-5, periodic=True,
+                          mirror=True)
+    with pytest.raises(ValueError, match="theta = -0.5"):
+        solve_merging_box(LAW, 0.5, 20.0, 100.0, LAM, RHO, [Beam(0.0, -0.5, 1.0, 0.5)], 1e-5, mirror=True)
