@@ -387,7 +387,8 @@ def _transport_mean_field_box(scene, args) -> int:
         print(json.dumps(rec, indent=2))
         return 0
     print(f"scene {scene.name}: mean-field equation solved deterministically in its box ({res.z.size} rows x "
-          f"{res.x.size} columns, {res.passes} passes) in {res.seconds:.1f} s")
+          f"{res.x.size} columns, {res.passes} passes) in {res.seconds:.1f} s"
+          + (" (on its right half, with a mirror at the load)" if res.mirrored else ""))
     if not res.converged:
         print(f"  NOT CONVERGED after {res.passes} passes: last change of mu {res.change:.2g}, forces leaving "
               f"within an estimated {res.force_error:.2g} of their limit")

@@ -317,6 +317,12 @@ def _scale_free_steps() -> list[Step]:
              r"stress at depth therefore means the profile's shape, not only its width, still changes with depth.",
              sp.Tuple(*sp.symbols("sigma_xz sigma_xx sigma_thetatheta sigma_rtheta")),
              sp.Tuple(*(sf.self_similar()[k] for k in ("sigma_xz", "sigma_xx", "sigma_thetatheta", "sigma_rtheta")))),
+        Step("scale_free_drift", r"How far from radial a profile that changes shape is. With "
+             r"$\sigma_{zz} = g(u, s)/z$, $u = x/z$, $s = \ln z$, the same two integrals (at fixed $x$, "
+             r"$\partial_z = (\partial_s - u\,\partial_u)/z$) leave only the drift $\partial_s g$ of the shape "
+             r"with depth and its own change, integrated from the far left: the hoop stress is linear in them "
+             r"and vanishes with them.",
+             sp.Symbol(r"z (1 + u^{2})\, \sigma_{\theta\theta}"), sf.drifting()["hoop"]),
     ]
 
 

@@ -36,7 +36,15 @@ stress ``sigma_thetatheta != 0`` at depth means the vertical stress's shape, not
 width, is still changing with depth; and a profile that has stopped changing shape makes
 the field radial, whatever the medium.
 
-The argument is two-dimensional: in a half-space, ``sigma = (P / r^2) s(theta)`` has a hoop
+How far from radial a profile that does change shape is, is linear in that change and
+exact (:func:`drifting`).  Write ``sigma_zz = g(u, s) / z`` with ``s = ln z``, so that
+``d_s g`` at fixed u is the drift of the shape with depth (zero for a fixed shape).  The
+same two integrals, done in u with ``d_z = (d_s - u d_u) / z`` at fixed x, give
+
+    z (1 + u^2) sigma_thetatheta = u I[d_s g] - I[v d_s g(v) - I[d_s^2 g]],
+
+with ``I[f](u) = int_{-inf}^u f dv``: a hoop stress is a weighted sum of the drift and of
+its own change with depth, nothing else.  The argument is two-dimensional: in a half-space, ``sigma = (P / r^2) s(theta)`` has a hoop
 component that equilibrium leaves free, and the point-load field of an isotropic elastic
 half-space is radial only at nu = 1/2.
 """
@@ -49,7 +57,7 @@ import sympy as sp
 from . import flamant
 
 __all__ = ["r", "theta", "components", "equilibrium", "general", "constants", "surface_conditions", "radial",
-           "x", "z", "u", "g", "self_similar"]
+           "x", "z", "u", "g", "self_similar", "s", "drifting"]
 
 r = sp.Symbol("r", positive=True)
 theta = sp.Symbol("theta", real=True)   # from the downward vertical: x = r sin(theta), z = r cos(theta)
@@ -60,6 +68,7 @@ KEYS = ("s_rr", "s_rtheta", "s_thetatheta")
 x, z = flamant.x, flamant.z
 u = sp.Symbol("u", real=True)
 g = sp.Function("g")
+s = sp.Symbol("s", real=True)   # ln z (z in any unit): :func:`drifting`'s profile is g(u, s)
 
 
 @lru_cache(maxsize=None)
@@ -149,3 +158,50 @@ def self_similar() -> dict[str, sp.Expr]:
     pol = flamant.to_polar({"sigma_xx": sxx, "sigma_zz": szz, "sigma_xz": sxz})
     return {"sigma_zz": szz, "sigma_xz": sxz, "sigma_xx": sxx,
             "sigma_thetatheta": pol["sigma_thetatheta"], "sigma_rtheta": pol["sigma_rtheta"]}
+
+
+def _from_left(expr: sp.Expr) -> sp.Integral:
+    """``int_{-inf}^u expr dv`` (a fresh variable for each, printed v, w, ... so that nested
+    ones read apart)."""
+    taken = {d.name for d in expr.atoms(sp.Dummy)}
+    v = sp.Dummy(next(n for n in "vwtq" if n not in taken), real=True)
+    return sp.Integral(expr.subs(u, v), (v, -sp.oo, u))
+
+
+def _across_drifting(F: sp.Expr) -> sp.Expr:
+    """``z`` times ``-int_{-inf}^x d_z (F / z) dx'`` for a field ``F(u, s) / z``.
+
+    The derivative at fixed x is taken by the chain rule (u = x/z and s = ln z both move
+    with z); the part of the integrand that is a total u-derivative, ``d_u (u F)``, is
+    integrated exactly, and what is left must be free of u-derivatives (checked): it is
+    the drift ``-d_s F``, kept as an integral from the far left (nothing carried there)."""
+    du_dz = sp.diff(x / z, z).subs(x, u * z)    # -u / z
+    ds_dz = sp.diff(sp.log(z), z)                 # 1 / z
+    f = F / z
+    minus_dz = sp.expand(-z ** 2 * (sp.diff(f, u) * du_dz + sp.diff(f, s) * ds_dz + sp.diff(f, z)))
+    rest = sp.expand(minus_dz - sp.diff(u * F, u))
+    if any(u in d.variables for d in rest.atoms(sp.Derivative)):
+        raise AssertionError(f"the remainder {rest} still holds a u-derivative")
+    return u * F + _from_left(rest)
+
+
+@lru_cache(maxsize=None)
+def drifting() -> dict[str, sp.Expr]:
+    """The 2-D stress field of a vertical stress whose shape drifts with depth,
+    ``sigma_zz = g(u, s) / z`` (u = x / z, s = ln z), from equilibrium alone as in
+    :func:`self_similar`: keys ``F_zz``, ``F_xz``, ``F_xx`` (z times sigma_zz, sigma_xz,
+    sigma_xx, in u, s and the unknown g, with integrals from u = -inf) and ``hoop``,
+    ``shear``: ``z (1 + u^2)`` times sigma_thetatheta and sigma_rtheta about the load point
+    (flamant.to_polar's axes; ``tan theta = u``).  Every term of ``hoop`` and ``shear``
+    holds ``d_s g`` or ``d_s^2 g``: with no drift they vanish (:func:`self_similar`)."""
+    Fzz = g(u, s)
+    Fxz = _across_drifting(Fzz)
+    Fxx = _across_drifting(Fxz)
+    # sigma_thetatheta = (sxx - 2 u sxz + u^2 szz) / (1 + u^2), sigma_rtheta = (u (sxx - szz)
+    # + (1 - u^2) sxz) / (1 + u^2): the rotation of flamant.to_polar with x = u z
+    pol = flamant.to_polar({"sigma_xx": Fxx / z, "sigma_zz": Fzz / z, "sigma_xz": Fxz / z})
+    scale = z * (1 + u ** 2)
+    hoop = sp.expand(sp.cancel(pol["sigma_thetatheta"].subs(x, u * z) * scale))
+    shear = sp.expand(sp.cancel(pol["sigma_rtheta"].subs(x, u * z) * scale))
+    return {"F_zz": Fzz, "F_xz": Fxz, "F_xx": Fxx, "hoop": hoop, "shear": shear}
+

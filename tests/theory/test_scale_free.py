@@ -86,3 +86,72 @@ def test_flamants_profile_gives_back_flamants_field():
     for key in ("sigma_xz", "sigma_xx"):
         got = f[key].replace(sf.g, sp.Lambda(sf.u, g_fl))
         assert sp.simplify(got - el[key]) == 0, key
+
+
+def test_a_drifting_profile_is_radial_without_drift():
+    """drifting()'s hoop and shear stresses, with a profile that does not depend on depth
+    (g(u, s) = G(u)), vanish: self_similar()'s result, reached by the other path."""
+    G = sp.Function("G")
+    d = sf.drifting()
+    fixed = {k: d[k].replace(sf.g, sp.Lambda((sf.u, sf.s), G(sf.u))).doit() for k in ("hoop", "shear")}
+    assert fixed == {"hoop": 0, "shear": 0}
+    assert any(isinstance(a, sp.Integral) for a in sp.preorder_traversal(d["hoop"]))   # a real drift term
+
+
+def _load_above(z0):
+    """Flamant's field of a unit load at height ``z0`` above the surface (shifted down by
+    z0), its profile seen from the origin, g(u, s) = z sigma_zz(u z, z) at z = e^s, and its
+    polar stresses about the origin rotated directly from the Cartesian field."""
+    field = {k: v.subs(fl.P, 1).subs(fl.z, fl.z + z0) for k, v in fl.stress().items()}
+    profile = (fl.z * field["sigma_zz"]).subs(fl.x, sf.u * fl.z).subs(fl.z, sp.exp(sf.s))
+    return profile, fl.to_polar(field)
+
+
+def _with_profile(expr, profile):
+    """``expr`` with the unknown g replaced by ``profile`` and its s-derivatives taken."""
+    e = expr.replace(sf.g, sp.Lambda((sf.u, sf.s), profile))
+    return e.replace(lambda t: isinstance(t, sp.Derivative), lambda t: t.doit())
+
+
+def _quadrature(expr, env, leaves):
+    """``expr`` evaluated in floats at the values ``env``, its (nested) integrals by
+    scipy's adaptive quadrature; each integral-free part lambdified once (``leaves``)."""
+    from scipy.integrate import quad
+    if isinstance(expr, sp.Integral):
+        (v, lo, hi), = expr.limits
+        a, b = (-np.inf if q == -sp.oo else _quadrature(q, env, leaves) for q in (lo, hi))
+        return quad(lambda t: _quadrature(expr.function, {**env, v: t}, leaves), a, b, epsabs=1e-14,
+                    epsrel=1e-12, limit=200)[0]
+    if isinstance(expr, (sp.Add, sp.Mul)) and expr.has(sp.Integral):
+        parts = [_quadrature(a, env, leaves) for a in expr.args]
+        return float(np.sum(parts)) if isinstance(expr, sp.Add) else float(np.prod(parts))
+    if expr not in leaves:
+        syms = tuple(sorted(expr.free_symbols, key=str))
+        leaves[expr] = syms, sp.lambdify(syms, expr, "math")
+    syms, f = leaves[expr]
+    return f(*(env[q] for q in syms))
+
+
+@pytest.mark.parametrize("uu, zz", [(0.5, 1.0), (-1.3, 2.5)])
+def test_the_drift_formula_gives_the_hoop_stress_of_a_load_above_the_surface(uu, zz):
+    """A load at height z0 = 1 above the surface, seen from the origin: its profile
+    z sigma_zz(u z, z) changes shape with depth, and its hoop stress about the origin,
+    rotated directly from the Cartesian field, is not zero.  The module's formula, given
+    only that profile, must return it; its nested integrals by quadrature (the exact
+    version, SymPy doing the integrals, is a slow test)."""
+    profile, polar = _load_above(sp.Integer(1))
+    exact = sp.N((polar["sigma_thetatheta"] * fl.z * (1 + uu ** 2)).subs({fl.x: uu * zz, fl.z: zz}), 20)
+    hoop = _with_profile(sf.drifting()["hoop"], profile)
+    value = _quadrature(hoop, {sf.u: uu, sf.s: float(np.log(zz))}, {})
+    assert abs(exact) > 1e-3
+    assert value == pytest.approx(float(exact), rel=1e-8)
+
+
+@pytest.mark.slow
+def test_the_drift_formula_is_exact_for_a_load_above_the_surface():
+    """The same at one point in exact rational arithmetic, SymPy doing the integrals."""
+    profile, polar = _load_above(sp.Integer(1))
+    uu, zz = sp.Rational(1, 2), sp.Integer(1)
+    exact = (polar["sigma_thetatheta"] * fl.z * (1 + uu ** 2)).subs({fl.x: uu * zz, fl.z: zz})
+    value = _with_profile(sf.drifting()["hoop"], profile).subs(sf.s, sp.log(zz)).subs(sf.u, uu).doit()
+    assert sp.simplify(value - exact) == 0
