@@ -44,7 +44,9 @@ same two integrals, done in u with ``d_z = (d_s - u d_u) / z`` at fixed x, give
     z (1 + u^2) sigma_thetatheta = u I[d_s g] - I[v d_s g(v) - I[d_s^2 g]],
 
 with ``I[f](u) = int_{-inf}^u f dv``: a hoop stress is a weighted sum of the drift and of
-its own change with depth, nothing else.  The argument is two-dimensional: in a half-space, ``sigma = (P / r^2) s(theta)`` has a hoop
+its own change with depth, nothing else.
+
+The argument is two-dimensional: in a half-space, ``sigma = (P / r^2) s(theta)`` has a hoop
 component that equilibrium leaves free, and the point-load field of an isotropic elastic
 half-space is radial only at nu = 1/2.
 """

@@ -368,12 +368,13 @@ def solve_merging_box(law, theta_max: float, height: float, width: float, lam: f
     szz = np.einsum("jitf,tf->ji", n, (c ** 2)[:, None] * f[None, :])
     sxz = np.einsum("jitf,tf->ji", n, (np.sin(theta) * c)[:, None] * f[None, :])
     prof = (np.einsum("itf,tf->i", bottom, fz) + src_bottom) / dx   # force per unit width
-    x = (np.arange(nx) + 0.5) * dx - width / 2
+    x = (np.arange(nx) + 0.5) * dx
     merge, whole = merges / area, load
-    if mirror:
+    if not mirror:
+        x = x - width / 2
+    else:
         # unfold: the left half the mirror image, every density per unit of the whole load
         # (twice the half's; the forces leaving, as fractions of the load, are unchanged)
-        x = x + width / 2
         x = np.concatenate([-x[::-1], x])
         whole = 2 * load
         mu, merge, sxx, szz, prof = (np.concatenate([v[..., ::-1], v], axis=-1) for v in (mu, merge, sxx, szz, prof))
@@ -496,8 +497,8 @@ def solve_scene_box(scene, grid: MergeGrid = BOX_GRID, dx_over_lambda: float | N
     mirror = half and src.kind in ("two-chains", "vertical") and g.sides != "periodic"
     if src.kind == "two-chains":
         th = scene.theta0
-        beams = [Beam(w / 2, th, 1.0, F / (2 * math.cos(th))), Beam(w / 2, -th, 1.0, F / (2 * math.cos(th)))]
-        beams = [Beam(0.0, th, 1.0, beams[0].force)] if mirror else beams
+        fb = F / (2 * math.cos(th))
+        beams = [Beam(0.0, th, 1.0, fb)] if mirror else [Beam(w / 2, th, 1.0, fb), Beam(w / 2, -th, 1.0, fb)]
     elif src.kind == "vertical":
         beams = [Beam(0.0, 0.0, 0.5, F)] if mirror else [Beam(w / 2, 0.0, 1.0, F)]
     elif src.kind == "uniform":
