@@ -27,6 +27,15 @@ class Box:
     height: float
     periodic: bool
 
+    def __post_init__(self) -> None:
+        # The compiled kernels are specialised on the types of what they are given: a
+        # height of 40 from ``--set geometry.height=40`` (an int) would compile the whole
+        # settle loop a second time (about 80 s) beside the one for 40.0.
+        object.__setattr__(self, "dim", int(self.dim))
+        object.__setattr__(self, "half_width", float(self.half_width))
+        object.__setattr__(self, "height", float(self.height))
+        object.__setattr__(self, "periodic", bool(self.periodic))
+
     @classmethod
     def from_scene(cls, s: Scene) -> "Box":
         g = s.geometry
