@@ -165,7 +165,8 @@ class Network:
         self.dim = scene.geometry.dim
         split = scene.law.pool(rng, m, scene.theta_max, self.dim)
         self.medium = Medium.build(defects, scene.medium.defect_radius, self.box, split)
-        self.fc = scene.effects.cutoff if scene.effects.small_forces == "cutoff" else 0.0
+        # a float whatever the scene spelled (an int would compile the settle loop again)
+        self.fc = float(scene.effects.cutoff) if scene.effects.small_forces == "cutoff" else 0.0
         self.merging = scene.effects.merging
         _, pos, dirs, f = source_chains(scene, rng, 1)
         # rows (f, nx, nz, x, z), in 3-D followed by (ny, y)
