@@ -190,9 +190,8 @@ class Medium(NamedTuple):
         empty = np.empty(0)
         kind = Medium3 if dim == 3 else Medium
         return kind(col(centres, 0), col(centres, -1), col(seen, 0), col(seen, -1), alias.astype(np.int64),
-                    bool(box.periodic), float(radius), split, g.start, g.items, float(g.cell), float(g.w),
-                    float(g.h), int(g.nx), int(g.nz),
-                    col(centres, 1) if dim == 3 else empty, col(seen, 1) if dim == 3 else empty, int(g.ny))
+                    bool(box.periodic), float(radius), split, g.start, g.items, float(g.cell), g.w, g.h, g.nx, g.nz,
+                    col(centres, 1) if dim == 3 else empty, col(seen, 1) if dim == 3 else empty, g.ny)
 
 
 class Medium3(Medium):

@@ -1,4 +1,6 @@
 """The compiled kernels' cache is keyed on the sources of the whole kernel family."""
+import importlib
+
 import pytest
 
 from chainsplit.numerics import jit
@@ -32,18 +34,17 @@ def test_kernels_are_cached_with_the_family_stamp():
     assert locator.get_source_stamp() == jit.family_stamp()
 
 
-@pytest.mark.parametrize("name, kernel_of", [
-    ("fig4", lambda: __import__("chainsplit.numerics.mc.frozen", fromlist=["_settle"])._settle),
-    ("annealed", lambda: __import__("chainsplit.numerics.mc.annealed", fromlist=["_transport"])._transport)])
-def test_whole_numbers_in_a_scene_compile_no_second_kernel(name, kernel_of):
+@pytest.mark.parametrize("name, module, kernel_name", [("fig4", "frozen", "_settle"),
+                                                       ("annealed", "annealed", "_transport")])
+def test_whole_numbers_in_a_scene_compile_no_second_kernel(name, module, kernel_name):
     # A kernel is specialised on its arguments' types; a height typed as 40 (an int, as
     # ``--set geometry.height=40`` gives it) once compiled the frozen settle loop a second
     # time beside the one for 40.0, about 80 s on a clean machine.
     from chainsplit.numerics.mc.run import run
     from chainsplit.numerics.mc.scene import load
 
-    kern = kernel_of()
-    run(load(name, ("geometry.height=20", "geometry.width=40")), 1, seed=1)
+    kern = getattr(importlib.import_module(f"chainsplit.numerics.mc.{module}"), kernel_name)
+    run(load(name, ("geometry.height=20", "geometry.width=40", "medium.defect_radius=1")), 1, seed=1)
     after_ints = set(kern.signatures)
-    run(load(name, ("geometry.height=20.0", "geometry.width=40.0")), 1, seed=1)
+    run(load(name, ("geometry.height=20.0", "geometry.width=40.0", "medium.defect_radius=1.0")), 1, seed=1)
     assert set(kern.signatures) == after_ints
