@@ -11,7 +11,7 @@ from functools import lru_cache
 import mpmath as mp
 import sympy as sp
 
-from chainsplit.theory import derive
+from chainsplit.theory import result
 from chainsplit.theory.indices import D
 from chainsplit.theory.kernel import alpha, beta
 
@@ -22,14 +22,14 @@ from .values import shown
 @lru_cache(maxsize=None)
 def nu_function(kind: str = "mpmath"):
     """nu(D, alpha, beta) lambdified from the derivation (mpmath or numpy)."""
-    expr = derive().results["poisson_alpha_beta"]
+    expr = result("poisson_alpha_beta")
     return sp.lambdify((D, alpha, beta), expr, kind)
 
 
 @lru_cache(maxsize=None)
 def limit_function(which: str):
     """The weak ('weak') or strong ('strong') limit as a function of D (exact SymPy)."""
-    expr = derive().results[f"{which}_limit"]
+    expr = result(f"{which}_limit")
     return lambda dim: expr.subs(D, dim)
 
 

@@ -109,6 +109,56 @@ def derive(dim=None) -> Derivation:
     return _derive(parse_dim(dim))
 
 
+#: the headline results, each derived on demand (``result``) from the modules that derive it
+RESULTS = {
+    "dim": lambda: D,
+    "K1": lambda: sphere.gamma_tensor()["K1"], "K2": lambda: sphere.gamma_tensor()["K2"],
+    "A": lambda: kernel.scattering_tensor()["A"], "B": lambda: kernel.scattering_tensor()["B"],
+    "pressure": elasticity.pressure, "Lambda": lambda: elasticity.lame()["Lambda"],
+    "M": lambda: elasticity.lame()["M"], "lame_ratio": lambda: elasticity.lame()["ratio"],
+    "poisson": elasticity.poisson, "poisson_alpha_beta": elasticity.poisson_alpha_beta,
+    "poisson_bounds": lambda: [elasticity.bounds()["lower"], elasticity.bounds()["upper"]],
+    "bounds_proven": lambda: elasticity.bounds()["proven_nonnegative"],
+    "weak_limit": lambda: elasticity.limits()["weak"], "strong_limit": lambda: elasticity.limits()["strong"],
+    "merging_fixed_point": merging.fixed_point, "merging_fractions": lambda: list(merging.fractions()),
+    "merging_bounded_efficiency": merging.bounded_efficiency,
+}
+
+
+def result(key: str, dim=None):
+    """One headline result of the derivation (a key of :data:`RESULTS`) for ``dim`` (int >= 2)
+    or symbolic D, derived alone: what numerical code needs (``poisson_alpha_beta``, the
+    limits), without the steps only the document shows.
+
+    Equal to ``derive(dim).results[key]``, which is built from it.  Cached.
+
+    Raises
+    ------
+    KeyError
+        For a key that is not a headline result (the message lists them).
+    """
+    if key not in RESULTS:
+        raise KeyError(f"key must be one of {', '.join(RESULTS)}; got {key!r}")
+    return _result(key, parse_dim(dim))
+
+
+def results(dim=None) -> dict:
+    """Every headline result for ``dim``, as ``derive(dim).results`` has them (a new dict)."""
+    return {key: result(key, dim) for key in RESULTS}
+
+
+@lru_cache(maxsize=None)
+def _result(key: str, dim: sp.Expr):
+    if dim == D:
+        return RESULTS[key]()
+    if key == "dim":
+        return dim
+    val = _result(key, D)
+    if isinstance(val, list):
+        return [_sub(v, dim) for v in val]
+    return _sub(val, dim) if isinstance(val, sp.Basic) else val
+
+
 @lru_cache(maxsize=None)
 def _derive(dim: sp.Expr) -> Derivation:
     if dim != D:
@@ -206,17 +256,7 @@ def _derive(dim: sp.Expr) -> Derivation:
     st.extend(_merging_steps())
     st.extend(_flamant_steps())
     st.extend(_scale_free_steps())
-    results = {
-        "dim": D, "K1": g["K1"], "K2": g["K2"], "A": sc["A"], "B": sc["B"],
-        "pressure": elasticity.pressure(), "Lambda": lm["Lambda"], "M": lm["M"],
-        "lame_ratio": lm["ratio"], "poisson": elasticity.poisson(),
-        "poisson_alpha_beta": elasticity.poisson_alpha_beta(),
-        "poisson_bounds": [b["lower"], b["upper"]], "bounds_proven": b["proven_nonnegative"],
-        "weak_limit": lim["weak"], "strong_limit": lim["strong"],
-        "merging_fixed_point": merging.fixed_point(), "merging_fractions": list(merging.fractions()),
-        "merging_bounded_efficiency": merging.bounded_efficiency(),
-    }
-    return Derivation(D, tuple(st), results)
+    return Derivation(D, tuple(st), results(D))
 
 
 MERGING_NOTE = ("The paper gives no theory of its merging network; these steps are this package's mean-field "
@@ -331,13 +371,4 @@ def _concrete(dim: sp.Integer) -> Derivation:
     base = _derive(D)
     steps = tuple(Step(s.key, s.title, _sub(s.lhs, dim), _sub(s.rhs, dim), s.note, s.collect,
                        s.as_printed) for s in base.steps)
-    res = {}
-    for key, val in base.results.items():
-        if isinstance(val, list):
-            res[key] = [_sub(v, dim) for v in val]
-        elif isinstance(val, sp.Basic):
-            res[key] = _sub(val, dim)
-        else:
-            res[key] = val
-    res["dim"] = dim
-    return Derivation(dim, steps, res)
+    return Derivation(dim, steps, results(dim))

@@ -8,11 +8,11 @@ F delta(n - e_z) e^(-z/lambda) is handled exactly; its first collisions are the 
 of the discrete problem.  Angles: ``angular.py`` (discrete ordinates with the kernel's
 exact angular moments).  Depth: linear discontinuous finite elements (two moments per
 cell and direction; third-order accurate, exact cell balance, so the force ledger closes
-to the solver's tolerance).  The fixed-source problem is solved by GMRES on the
+to the solver's tolerance).  The fixed-source problem is solved by BiCGSTAB on the
 scattering source, each application one compiled transport sweep; the multiplication
 eigenvalue k (the generation eigenvalue: the source of the next generation of collisions
 is k times this one's) by Arnoldi iteration on the same sweep; the critical thickness by
-root finding on k(H) = 1.
+a secant search on k(H) = 1.
 
 Units: depths in units of lambda unless ``mean_free_path`` is given.
 """
@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import brentq
-from scipy.sparse.linalg import LinearOperator, eigs, gmres
+from scipy.sparse.linalg import LinearOperator, bicgstab, eigs, gmres
 
 from ..jit import kernel
 from .angular import AngularGrid
@@ -223,7 +223,9 @@ def solve_slab(ang: AngularGrid, height: float, cells: int = 200, lam: float = 1
     """The fixed-source problem of a vertical load ``force`` on a slab (see the module
     docstring); refused with a SupercriticalError when the slab's k >= 1."""
     t0 = time.perf_counter()
-    k = multiplication(ang, height, cells, lam)
+    # k to 1e-8 decides the refusal and is reported; 1e-10 costs half as much again (the
+    # frozen_confined layer: 4.0 s against 2.75 s, the two k the same to 2e-10)
+    k = multiplication(ang, height, cells, lam, tol=1e-8)
     if k >= 1:
         raise SupercriticalError(f"the slab (H = {height:g}, lambda = {lam:g}) multiplies: k = {k:.6f} >= 1, "
                                  "so a fixed source has no steady solution (make it thinner)")
@@ -232,10 +234,13 @@ def solve_slab(ang: AngularGrid, height: float, cells: int = 200, lam: float = 1
     ba, bx, _, _ = sl.sweep(qa, qx)
     b = np.concatenate([ba.ravel(), bx.ravel()])
     its = [0]
-    x, info = gmres(sl.operator(), b, x0=b, rtol=tol, atol=0.0, restart=60, maxiter=200,
-                    callback=lambda r: its.__setitem__(0, its[0] + 1), callback_type="pr_norm")
+    # BiCGSTAB, not GMRES, as in the box solver: scipy runs GMRES's Gram-Schmidt in Python over
+    # vectors of 2 nz n entries (frozen_confined's layer, 896 cells x 264 angles near k = 0.989:
+    # 7.13 s against 2.13 s, 114 and 113 sweeps, the two solutions the same to 5e-13)
+    x, info = bicgstab(sl.operator(), b, x0=b, rtol=tol, atol=0.0, maxiter=3000,
+                       callback=lambda xk: its.__setitem__(0, its[0] + 1))
     if info:
-        raise ArithmeticError(f"GMRES did not converge to {tol} (info {info})")
+        raise ArithmeticError(f"BiCGSTAB did not converge to {tol} (info {info})")
     pa, px = sl.split(x)
     # the outgoing fluxes from one more sweep with the converged source
     sa, sx = sl.scatter(pa, px)
@@ -261,17 +266,44 @@ def critical_thickness(ang: AngularGrid, lam: float = 1.0, cells_per_lambda: int
                        bracket: tuple[float, float] | None = None) -> tuple[float, float]:
     """The thickness H_c with k(H_c) = 1 (units of ``lam``), and the k tolerance reached.
 
-    The bracket is found by doubling from one mean free path; each k is an Arnoldi solve
-    on a grid of ``cells_per_lambda`` cells per mean free path (at least 40 cells)."""
-    if ang.moments[0] <= 1:
-        raise ValueError(f"the kernel does not multiply (c_0 = {ang.moments[0]:.6g} <= 1): no critical size")
+    Each k is an Arnoldi solve on a grid of ``cells_per_lambda`` cells per mean free path
+    (at least 40 cells), started from the last eigenvector.  The root is found by the secant
+    method on u(H) = (1/k - 1/c_0)^(-1/2), which diffusion theory makes linear in H
+    (1/k = (1 + (pi L / (H + 2 z_0))^2) / c_0, L the diffusion length, z_0 the extrapolation
+    length), from H = lam and 2 lam (or the two ends of ``bracket``), until a step is below
+    ``rtol`` H: measured on the independent-angles law, 8 solves at 30 deg where bracketing
+    by doubling and Brent's method took 14 (the same H_c to 1e-8).
+    Should the secant not converge in 40 steps, the root is bracketed by doubling from one
+    mean free path and found by Brent's method."""
+    c0 = float(ang.moments[0])
+    if c0 <= 1:
+        raise ValueError(f"the kernel does not multiply (c_0 = {c0:.6g} <= 1): no critical size")
 
-    guess = [None]   # each Arnoldi solve starts from the last eigenvector (same answer, fewer steps)
+    guess, seen = [None], {}   # the last eigenvector (same answer, fewer steps); k by H
+
+    def k_of(H):
+        if H not in seen:
+            seen[H], guess[0] = multiplication(ang, H, max(40, int(math.ceil(cells_per_lambda * H / lam))), lam,
+                                               start=guess[0], vector=True)
+        return seen[H]
+
+    def u(k):
+        return (1 / k - 1 / c0) ** -0.5 if 0 < k < c0 else math.nan
+
+    target = u(1.0)
+    H0, H1 = bracket or (lam, 2 * lam)
+    u0, u1 = u(k_of(H0)), u(k_of(H1))
+    for _ in range(40):
+        if not (math.isfinite(u0) and math.isfinite(u1)) or u1 == u0:
+            break
+        # at most a factor 4 a step: far from the root u is not yet linear
+        H0, H1 = H1, min(max(H1 + (target - u1) * (H1 - H0) / (u1 - u0), H1 / 4), 4 * H1)
+        u0, u1 = u1, u(k_of(H1))
+        if abs(H1 - H0) <= rtol * H1 and math.isfinite(u1):
+            return H1, abs(k_of(H1) - 1.0)
 
     def f(H):
-        k, guess[0] = multiplication(ang, H, max(40, int(math.ceil(cells_per_lambda * H / lam))), lam,
-                                     start=guess[0], vector=True)
-        return k - 1.0
+        return k_of(H) - 1.0
 
     lo, hi = bracket or (0.0, lam)
     if bracket is None:

@@ -2,12 +2,13 @@
 import json
 import shutil
 import subprocess
+import sys
 
 import pytest
 import sympy as sp
 
 from chainsplit.cli import main
-from chainsplit.theory import derive, parse_dim
+from chainsplit.theory import derive, parse_dim, result
 from chainsplit.theory.report import to_json_dict, to_latex, to_markdown
 
 
@@ -28,6 +29,31 @@ def test_concrete_equals_substitution(dim):
     Dsym = sp.Symbol("D", positive=True)
     for key in ("K1", "K2", "A", "B", "poisson", "lame_ratio", "weak_limit", "strong_limit"):
         assert sp.simplify(c.results[key] - d.results[key].subs(Dsym, dim)) == 0
+
+
+@pytest.mark.parametrize("dim", [2, 3, 4])
+def test_result_alone_gives_the_paper_limits(dim):
+    """The headline results on their own: the weak and strong limits are the paper's closed
+    forms (D+5)/((D+3)(D-1)) and 3/(D-1), and nu(alpha, beta) at alpha = beta is the weak one."""
+    assert sp.simplify(result("weak_limit", dim) - sp.Rational(dim + 5, (dim + 3) * (dim - 1))) == 0
+    assert sp.simplify(result("strong_limit", dim) - sp.Rational(3, dim - 1)) == 0
+    a, b = sp.symbols("alpha beta", positive=True)
+    nu = result("poisson_alpha_beta", dim)
+    free = {s.name: s for s in nu.free_symbols}
+    assert sp.simplify(nu.subs({free["alpha"]: a, free["beta"]: a}) - result("weak_limit", dim)) == 0
+
+
+def test_result_does_not_run_the_document_steps():
+    """nu needs only the elastic results: asking for them must not derive the steps that only
+    the document shows (the scale-free and Flamant steps are most of derive()'s time)."""
+    code = ("from chainsplit.theory import derivation as d; d.result('poisson_alpha_beta', 2); "
+            "d.result('strong_limit'); assert d._derive.cache_info().currsize == 0, 'derive() ran'")
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_result_unknown_key():
+    with pytest.raises(KeyError, match="key must be one of .*poisson_alpha_beta.*got 'nu'"):
+        result("nu")
 
 
 def test_json_keys_parse():
