@@ -66,9 +66,20 @@ def mp_tensor_quad(f, panels_x, panels_y, ncomp: int, tol: mp.mpf, start: int = 
 
 
 @lru_cache(maxsize=None)
+def leggauss(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """numpy's Gauss-Legendre nodes and weights on [-1, 1] (read-only), computed once per n:
+    numpy solves an n x n eigenproblem each call (0.1 s at n = 2048, which the transport
+    solver's kernel moments ask for again at every angular grid)."""
+    x, w = np.polynomial.legendre.leggauss(n)
+    x.setflags(write=False)
+    w.setflags(write=False)
+    return x, w
+
+
+@lru_cache(maxsize=None)
 def np_nodes(n: int) -> tuple[np.ndarray, np.ndarray]:
     """numpy Gauss-Legendre nodes and weights on [0, 1] (read-only)."""
-    x, w = np.polynomial.legendre.leggauss(n)
+    x, w = leggauss(n)
     x, w = (x + 1) / 2, w / 2
     x.setflags(write=False)
     w.setflags(write=False)

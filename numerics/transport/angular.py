@@ -22,6 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import eval_legendre
 
+from ..gauss import leggauss
+
 __all__ = ["AngularGrid", "beam", "cell_grid", "grid", "isotropic_moments", "law_moments"]
 
 
@@ -78,7 +80,7 @@ def grid(dim: int, n: int, moments: np.ndarray) -> AngularGrid:
         raise ValueError(f"dim must be 2 or 3, got {dim}")
     if n < 4 or n % 2:
         raise ValueError(f"angles must be even, at least 4, in 3-D, got {n}")
-    x, wx = np.polynomial.legendre.leggauss(n // 2)
+    x, wx = leggauss(n // 2)
     mu = np.concatenate([-(x + 1) / 2, (x + 1) / 2])   # double Gauss: each half on its own
     w = np.concatenate([wx / 2, wx / 2])
     order = np.argsort(mu)
@@ -100,7 +102,7 @@ def cell_grid(law, theta_max, n: int, nodes: int = 64) -> AngularGrid:
     kern = law.kernel(theta_max, 2)
     thm = float(kern.theta_max)
     d = 2 * np.pi / n
-    x, w = np.polynomial.legendre.leggauss(nodes)
+    x, w = leggauss(nodes)
 
     def G(r):   # int_0^r (r - u) K(u) du, K = k/2 per unit angle on [0, theta_M]
         top = min(r, thm)
@@ -128,7 +130,7 @@ def cell_grid(law, theta_max, n: int, nodes: int = 64) -> AngularGrid:
 def _cumulative(kern, nodes: int = 64):
     """C(r) = int_0^r K(u) du of a 2-D kernel per unit angle (K = k/2), odd in r."""
     thm = float(kern.theta_max)
-    x, w = np.polynomial.legendre.leggauss(nodes)
+    x, w = leggauss(nodes)
 
     def C(r):
         top = min(abs(r), thm)
@@ -172,7 +174,7 @@ def law_moments(law, theta_max, count: int, nodes: int = 2048) -> np.ndarray:
     solver integrates the kernel over angular cells instead: ``cell_grid``.)"""
     kern = law.kernel(theta_max, 3)
     thm = float(kern.theta_max)
-    x, w = np.polynomial.legendre.leggauss(nodes)
+    x, w = leggauss(nodes)
     g = (x + 1) / 2 * thm
     kw = kern.polar(g) * w * thm / 2
     basis = np.array([eval_legendre(l, np.cos(g)) for l in range(count)])

@@ -262,6 +262,10 @@ def solve_slab(ang: AngularGrid, height: float, cells: int = 200, lam: float = 1
                         time.perf_counter() - t0, psi=pa, p=p, J_z=jz)
 
 
+#: the secant steps :func:`critical_thickness` takes before it falls back to bracketing
+SECANT_STEPS = 40
+
+
 def critical_thickness(ang: AngularGrid, lam: float = 1.0, cells_per_lambda: int = 50, rtol: float = 1e-7,
                        bracket: tuple[float, float] | None = None) -> tuple[float, float]:
     """The thickness H_c with k(H_c) = 1 (units of ``lam``), and the k tolerance reached.
@@ -273,7 +277,7 @@ def critical_thickness(ang: AngularGrid, lam: float = 1.0, cells_per_lambda: int
     length), from H = lam and 2 lam (or the two ends of ``bracket``), until a step is below
     ``rtol`` H: measured on the independent-angles law, 8 solves at 30 deg where bracketing
     by doubling and Brent's method took 14 (the same H_c to 1e-8).
-    Should the secant not converge in 40 steps, the root is bracketed by doubling from one
+    Should the secant not converge in :data:`SECANT_STEPS` steps, the root is bracketed by doubling from one
     mean free path and found by Brent's method."""
     c0 = float(ang.moments[0])
     if c0 <= 1:
@@ -293,7 +297,7 @@ def critical_thickness(ang: AngularGrid, lam: float = 1.0, cells_per_lambda: int
     target = u(1.0)
     H0, H1 = bracket or (lam, 2 * lam)
     u0, u1 = u(k_of(H0)), u(k_of(H1))
-    for _ in range(40):
+    for _ in range(SECANT_STEPS):
         if not (math.isfinite(u0) and math.isfinite(u1)) or u1 == u0:
             break
         # at most a factor 4 a step: far from the root u is not yet linear

@@ -8,6 +8,7 @@ import pytest
 from chainsplit.numerics.mc.run import run
 from chainsplit.numerics.mc.scene import SceneError, from_dict, load
 from chainsplit.numerics.transport.angular import grid, isotropic_moments
+from chainsplit.numerics.transport import slab as slab_module
 from chainsplit.numerics.transport.slab import SupercriticalError, critical_thickness, extrapolation_length
 from chainsplit.numerics.transport.solve import critical, transport
 
@@ -43,6 +44,19 @@ def test_critical_slab_c_1_5_against_the_published_value():
     Hc, _ = critical_thickness(grid(3, 32, isotropic_moments(1.5, 4)), cells_per_lambda=100)
     assert abs(Hc / 2 - 0.605055) / 0.605055 < 5e-6
     assert abs(Hc / 2 - 0.6050566) < 2e-7
+
+
+@pytest.mark.parametrize("how", ["bracket", "fallback"])
+def test_critical_thickness_the_same_by_every_path(how, monkeypatch):
+    # the secant from the two ends of a bracket far from the root, and the fallback
+    # (bracketing by doubling, then Brent's method) with the secant switched off, against
+    # the published c = 1.4 half-thickness 0.73660355 (Sood et al., above)
+    ang = grid(3, 32, isotropic_moments(1.4, 4))
+    if how == "fallback":
+        monkeypatch.setattr(slab_module, "SECANT_STEPS", 0)
+    Hc, ktol = critical_thickness(ang, cells_per_lambda=100, rtol=1e-10,
+                                  bracket=(0.3, 0.4) if how == "bracket" else None)
+    assert abs(Hc / 2 - 0.73660355) / 0.73660355 < 2e-7 and ktol < 1e-8
 
 
 def test_milne_extrapolation_length():
