@@ -139,7 +139,8 @@ def result(key: str, dim=None):
     """
     if key not in RESULTS:
         raise KeyError(f"key must be one of {', '.join(RESULTS)}; got {key!r}")
-    return _result(key, parse_dim(dim))
+    val = _result(key, parse_dim(dim))
+    return list(val) if isinstance(val, list) else val   # the cached list stays unchanged
 
 
 def results(dim=None) -> dict:

@@ -276,9 +276,9 @@ def critical_thickness(ang: AngularGrid, lam: float = 1.0, cells_per_lambda: int
     (1/k = (1 + (pi L / (H + 2 z_0))^2) / c_0, L the diffusion length, z_0 the extrapolation
     length), from H = lam and 2 lam (or the two ends of ``bracket``), until a step is below
     ``rtol`` H: measured on the independent-angles law, 8 solves at 30 deg where bracketing
-    by doubling and Brent's method took 14 (the same H_c to 1e-8).
-    Should the secant not converge in :data:`SECANT_STEPS` steps, the root is bracketed by doubling from one
-    mean free path and found by Brent's method."""
+    by doubling and Brent's method took 14 (the same H_c to 1e-8).  Should the secant not
+    converge in :data:`SECANT_STEPS` steps, the root is bracketed by doubling from one mean
+    free path (or within ``bracket``) and found by Brent's method."""
     c0 = float(ang.moments[0])
     if c0 <= 1:
         raise ValueError(f"the kernel does not multiply (c_0 = {c0:.6g} <= 1): no critical size")
