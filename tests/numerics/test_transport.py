@@ -7,8 +7,8 @@ import pytest
 
 from chainsplit.numerics.mc.run import run
 from chainsplit.numerics.mc.scene import SceneError, from_dict, load
-from chainsplit.numerics.transport.angular import grid, isotropic_moments
 from chainsplit.numerics.transport import slab as slab_module
+from chainsplit.numerics.transport.angular import grid, isotropic_moments
 from chainsplit.numerics.transport.slab import SupercriticalError, critical_thickness, extrapolation_length
 from chainsplit.numerics.transport.solve import critical, transport
 

@@ -37,7 +37,7 @@ def test_result_alone_gives_the_paper_limits(dim):
     forms (D+5)/((D+3)(D-1)) and 3/(D-1), and nu(alpha, beta) at alpha = beta is the weak one."""
     assert sp.simplify(result("weak_limit", dim) - sp.Rational(dim + 5, (dim + 3) * (dim - 1))) == 0
     assert sp.simplify(result("strong_limit", dim) - sp.Rational(3, dim - 1)) == 0
-    a, b = sp.symbols("alpha beta", positive=True)
+    a = sp.Symbol("alpha", positive=True)
     nu = result("poisson_alpha_beta", dim)
     free = {s.name: s for s in nu.free_symbols}
     assert sp.simplify(nu.subs({free["alpha"]: a, free["beta"]: a}) - result("weak_limit", dim)) == 0
