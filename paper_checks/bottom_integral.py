@@ -30,7 +30,7 @@ def run(ctx: Context) -> list[Check]:
                      ("frozen, merging, 2w = 2400 (Figure 5's box)", "fig5", ("geometry.height=400",), 100),
                      ("frozen, no merging, 2w = 500", "fig4", ("effects.merging=false", "geometry.height=400"), 200),
                      # 400 samples: a sample of the 1000-wide box costs about half a second
-                     ("frozen, merging, 2w = 1000", "fig4", ("geometry.width=1000",), 400)]
+                     ("frozen, merging, 2w = 1000", "fig4", ("geometry.width=1000", "effects.max_events=500000"), 400)]
     rows = []
     for label, scene, ov, k in variants:
         r = ctx.runs.shipped(scene, k, ov)

@@ -209,7 +209,7 @@ def _layer(ctx: Context, ax, sc, law: str, theta: str, h: float, n: int, seed: i
         "against the derived confined ratio is a measured deviation",
         f"{found}; windows {where}; mid-layer minus the derived ratio {mid.mean - k0:+.4f} ({(mid.mean - k0) / k0:+.0%}); "
         f"{ex_txt}. {layer}, h = {h:g} = {h / lam:.1f} lambda, "
-        f"cutoff {sc.effects.cutoff:g}, FIFO settle (work cap {sc.effects.max_events:,} updates), {n} samples (seed "
+        f"cutoff {sc.effects.cutoff:g}, {sc.effects.order} settle (work cap {sc.effects.max_events:,} updates), {n} samples (seed "
         f"{seed}), {sm.get('unsettled', 0)} unsettled "
         f"(left out of every ratio: their state is not a network), {reach}",
         derived=derived)]

@@ -1,8 +1,8 @@
 """'The final network of force chains is independent of the order in which defects are chosen.'
 
 The paper's Section 2 says it checked this.  Every sample of Figure 4's scene (h = 400,
-2w = 500, f_c = 1e-5) is settled first in, first out, then again from scratch in a shuffled
-order (``tallies.order_check``), and the two networks are compared: a single sample whose
+2w = 500, f_c = 1e-5) is settled in the scene's order (the default: shallowest first, then first
+in, first out), then again from scratch in a shuffled first-in-first-out order (``tallies.order_check``), and the two networks are compared: a single sample whose
 two networks differ refutes the claim as stated, with no statistics involved; how much the
 difference moves the averages is measured beside it.
 """
@@ -31,7 +31,7 @@ def run(ctx: Context) -> list[Check]:
     worst = float(np.max(np.abs(delta))) if delta.size else float("nan")
     k, m = int(differs.sum()), int(settled.sum())
     detail = (f"{k} of {m} settled samples reach another network in a shuffled order (seed {SEED}; "
-              f"{n - m} did not settle); bottom integral, shuffled minus first-in-first-out: {mean:+.5f} +- "
+              f"{n - m} did not settle); bottom integral, shuffled minus the {_scene().effects.order} order: {mean:+.5f} +- "
               f"{se:.5f} on average, {worst:.4f} at most in one sample")
     return [Check(
         "order independence of the network (h=400)", "the final network is independent of the order in which "

@@ -140,8 +140,9 @@ def mc_bench(quick: bool = False) -> dict:
         t, _ = _timed(load("fig4", ["geometry.height=200"] + extra), 16, repeats=1)
         out[f"frozen_h200_{label}_seconds_per_sample"] = t / 16
     out["frozen_h200_seconds_per_sample"] = per[200]
-    t, _ = _timed(load("fig4", ["geometry.height=200", "effects.order=depth"]), 16, repeats=1)
-    out["frozen_h200_depth_order_seconds_per_sample"] = t / 16
+    for order in ("depth", "fifo"):   # the default is depth-fifo: each of its two phases alone
+        t, _ = _timed(load("fig4", ["geometry.height=200", f"effects.order={order}"]), 16, repeats=1)
+        out[f"frozen_h200_{order}_order_seconds_per_sample"] = t / 16
     # periodic sides (the confined-frozen scene, 30 deg): cost against h at 2w = 500 and
     # against 2w at h = 100, with the fitted exponents (each over a factor 8)
     out.update(_cost_by_size("periodic_frozen", "confined-frozen", (50, 100, 200, 400), (125, 250, 500, 1000),

@@ -16,10 +16,12 @@ current incoming chains:
 
 Whenever a node's incoming set changes, its outputs are deleted (their targets lose an
 incoming chain and are recomputed in turn) and new outputs are cast.  Nodes are
-processed first in, first out (``effects.order = "fifo"``, breadth first: depth first
-costs far more), or shallowest first (``"depth"``: a binary heap keyed by the defect's
-depth z; when every chain points down each node is then updated once, after all its
-inputs are final).  Segments run
+processed shallowest first (``"depth"``: a binary heap keyed by the defect's depth z; when
+every chain points down each node is then updated once, after all its inputs are final),
+first in, first out (``"fifo"``, breadth first), or, the default, ``"depth-fifo"``: shallowest
+first for up to ``DEPTH_UPDATES`` updates per defect, then first in, first out from the state
+reached (shallowest first is 2-10 times cheaper where it settles, and never settles under a
+point load in wide boxes; docs/physics.md, section 6).  Segments run
 from node centre to node centre; chains below the cutoff are dropped (and booked).
 
 Cycles: a chain never interacts with a defect that is one of its own ancestors; it
@@ -31,7 +33,7 @@ the defects of its lineage.  A sample whose processing has not settled after
 ``effects.retries`` times; if it still does not settle it is scored as it stands and
 flagged ``unsettled`` (reported with every run, never dropped).
 
-First in, first out and shallowest first are deterministic maps of the network's state, so
+Every order but a retry's is a deterministic map of the network's state, so
 a sample that does not settle is either in an exact cycle of states or wandering.  The
 settle watches a fingerprint of the state (Brent's cycle search) and, once a period is
 confirmed, stops early in the very state the work cap would have reached (the same
@@ -78,6 +80,12 @@ UNIT = 1  # samples per random stream: each sample has its own (see run.py)
 SETTLED, UNSETTLED, FULL, CYCLE, LOCKED, PRUNED = 0, 1, 2, 3, 4, 5
 #: with ``effects.lock_after = L``, a defect updated REMOVE_AFTER * L times is removed
 REMOVE_AFTER = 20
+#: ``effects.order = "depth-fifo"``: shallowest first for up to DEPTH_UPDATES node updates per
+#: defect, then first in, first out from the state reached.  Where shallowest first settles it
+#: needs 1.3-2 updates per defect (Figure 4's box: 90 % of samples within 2.1); where it does not
+#: (a point load in boxes 1000 wide or more) the phase is lost work, 2 per defect against the
+#: 20-50 of first in, first out (docs/physics.md, section 6)
+DEPTH_UPDATES = 2
 # a chain's target: a defect index >= 0, a wall (-1 - wall index), or dropped by the cutoff
 DROPPED = -10
 # columns of the chain arrays: integer ``ci`` and float ``cf``
@@ -87,7 +95,7 @@ F, NX, NZ, X0, Z0, X1, Z1 = range(7)
 # F, NX, NZ serve both)
 NY, Y0, Y1 = range(7, 10)
 # the scalar state of a settle (an int64 array, so that the helpers can update it)
-N_CHAINS, Q_HEAD, Q_LEN, STAMP, OVERFLOW, BY_DEPTH, START_IGNORE, H_CHAINS, H_RANK, TRACK, REMOVALS = range(11)
+N_CHAINS, Q_HEAD, Q_LEN, STAMP, OVERFLOW, BY_DEPTH, START_IGNORE, H_CHAINS, H_RANK, TRACK, REMOVALS, SWITCH = range(12)
 
 #: columns of :meth:`Network.chains` (and of the ``network_chains`` tally) in 2-D, and in 3-D
 CHAIN_COLUMNS = ("origin", "target", "force", "nx", "nz", "x0", "z0", "x1", "z1")
@@ -189,15 +197,19 @@ class Network:
         while True:
             # a retry (order_rng) is always a shuffled first-in-first-out order: the depth
             # order is deterministic and would only repeat itself
-            by_depth = self.scene.effects.order == "depth" and order_rng is None
+            order = self.scene.effects.order
+            by_depth = order in ("depth", "depth-fifo") and order_rng is None
+            switch = DEPTH_UPDATES * self.m if by_depth and order == "depth-fifo" else -1
             net = _new_net(self.m, self._capacity, self.medium.pz, by_depth,
-                           self.scene.effects.start_in_disc == "ignore", self.dim)
+                           self.scene.effects.start_in_disc == "ignore", self.dim, switch)
             # the cycle search starts at a quarter of the cap, so that samples that settle
             # (Figure 4: 99 % within 100 000 updates of a 500 000 cap) do not pay for it
             cap, budget = self.scene.effects.max_events, self.scene.effects.lock_after
             # with locks the state includes the update counts, which the fingerprint
             # leaves out: no cycle search (the locks end the procedure instead)
             search_from = cap // 4 if budget == 0 else cap + 1
+            # the order changes at the switch, and with it the map whose cycles are sought
+            search_from = max(search_from, switch)
             locks = Locks(np.zeros(self.m, np.int64), np.zeros(self.m, np.int8), np.zeros(self.m, np.bool_))
             status, events, period = _settle(self.medium, net, locks, self.source, self.fc, self.merging, cap, seed,
                                              self.scene.effects.cycles == "resolve", search_from, budget)
@@ -230,9 +242,10 @@ class Network:
         return np.minimum(self._state.n_in, 2)
 
 
-def _new_net(m: int, capacity: int, depth: np.ndarray, by_depth: bool, start_ignore: bool, dim: int = 2) -> Net:
-    st = np.zeros(11, np.int64)
-    st[BY_DEPTH], st[START_IGNORE] = by_depth, start_ignore
+def _new_net(m: int, capacity: int, depth: np.ndarray, by_depth: bool, start_ignore: bool, dim: int = 2,
+             switch: int = -1) -> Net:
+    st = np.zeros(12, np.int64)
+    st[BY_DEPTH], st[START_IGNORE], st[SWITCH] = by_depth, start_ignore, switch
     return Net(ci=np.empty((capacity, 3), np.int64), cf=np.empty((capacity, 7 if dim == 2 else 10)),
                alive=np.zeros(capacity, np.bool_), in_next=np.empty(capacity, np.int64),
                in_prev=np.empty(capacity, np.int64), out_next=np.empty(capacity, np.int64),
@@ -306,6 +319,10 @@ def _settle(med, net, locks, source, fc, merging, cap, seed, resolve, search_fro
                         else:
                             # the state the work cap would end in recurs within one period
                             stop = events + (cap - events) % period
+        if st[BY_DEPTH] and events == st[SWITCH]:
+            # shallowest first has not settled: first in, first out from the state reached
+            # (the heap's array, read in order, is the queue)
+            st[BY_DEPTH], st[Q_HEAD] = 0, 0
         if st[BY_DEPTH]:
             d = _pop_shallowest(net)
         else:

@@ -477,7 +477,7 @@ def summarize(result: dict, samples: int, seconds: float, uniform_load: bool = F
             out["bottom_integral_settled_only"] = [float(b.mean()), float(b.std(ddof=1) / math.sqrt(b.size))]
     if "order_delta_bottom" in d:
         # what the processing order does: largest change of a bin, and the change of
-        # the mean bottom integral (shuffled minus first-in-first-out) with its error
+        # the mean bottom integral (shuffled minus the scene's order) with its error
         out["order_delta_bottom_max"] = float(np.nanmax(d["order_delta_bottom"], initial=0.0))
         di = d["order_delta_integral"][np.isfinite(d["order_delta_integral"])]
         if di.size > 1:

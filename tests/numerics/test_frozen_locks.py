@@ -12,6 +12,10 @@ from chainsplit.numerics.mc.run import run
 from chainsplit.numerics.mc.scene import SceneError, load
 
 
+#: the order and work cap under which seed 1133's sample was measured to cycle
+FIFO = ["effects.order=fifo", "effects.max_events=500000"]
+
+
 def _network(overrides, seed):
     s = load("fig4", overrides)
     box = Box.from_scene(s)
@@ -65,11 +69,12 @@ def test_locks_change_nothing_where_the_paper_procedure_settles():
 
 
 def test_locks_end_a_sample_whose_paper_procedure_cycles():
-    # seed 1133's Figure 4 sample enters an exact cycle of states (measured: period 93)
-    plain = _network([], 1133)
+    # seed 1133's Figure 4 sample enters an exact cycle of states first in, first out
+    # (measured: period 93; shallowest first then first in, first out settles it)
+    plain = _network(FIFO, 1133)
     ok, _ = plain.settle()
     assert not ok and plain.status == frozen.UNSETTLED
-    net = _network(["effects.lock_after=100"], 1133)
+    net = _network(FIFO + ["effects.lock_after=100"], 1133)
     ok, events = net.settle()
     assert net.status in (frozen.SETTLED, frozen.LOCKED) and events < net.scene.effects.max_events
     assert net._state.st[frozen.Q_LEN] == 0 and net.removed == 0
@@ -78,7 +83,7 @@ def test_locks_end_a_sample_whose_paper_procedure_cycles():
 
 def test_the_removal_backstop_keeps_the_force_balance():
     # a lock after 2 updates removes every defect still updated 20 * 2 times
-    net = _network(["effects.lock_after=2"], 1133)
+    net = _network(FIFO + ["effects.lock_after=2"], 1133)
     net.settle()
     assert net.status == frozen.PRUNED and net.removed > 0
     assert _check_every_defect(net) == net.violations

@@ -327,16 +327,33 @@ def test_periodic_frozen_run_closes_its_ledger_and_crosses_the_seam():
 
 
 def test_depth_order_reaches_a_settled_network_with_fewer_updates():
-    fifo = run(frozen(h=60.0), 12, seed=8)
-    s = frozen(h=60.0)
-    s.effects.order = "depth"
-    depth = run(s, 12, seed=8)
+    fifo = run(frozen(h=60.0, order="fifo"), 12, seed=8)
+    depth = run(frozen(h=60.0, order="depth"), 12, seed=8)
     assert depth.summary()["unsettled"] == 0 and depth.summary()["ledger_residual"] < 1e-12
     same = np.isclose(fifo.data["bottom_integral"], depth.data["bottom_integral"], rtol=0, atol=1e-12)
     assert same.sum() >= 8   # the fixed point is not always unique: most samples reach the same one
     assert depth.data["events"].sum() < fifo.data["events"].sum()
+    # the default, shallowest first then first in, first out: where shallowest first settles
+    # within its DEPTH_UPDATES per defect, it is that network, update for update
+    both = run(frozen(h=60.0), 12, seed=8)
+    assert frozen(h=60.0).effects.order == "depth-fifo"
+    assert np.array_equal(both.data["events"], depth.data["events"])
+    assert np.array_equal(both.data["bottom_integral"], depth.data["bottom_integral"])
     with pytest.raises(SceneError, match="effects.order"):
         frozen(order="random")
+
+
+def test_depth_fifo_goes_on_first_in_first_out_where_shallowest_first_does_not_settle():
+    from chainsplit.numerics.mc.frozen import DEPTH_UPDATES
+    # a point load in Figure 5's 2400-wide box, h = 100 (6 800 defects): shallowest first does
+    # not settle in 400 000 updates, first in, first out does in about 150 000 (measured)
+    over = ["geometry.height=100", "effects.retries=0", "effects.max_events=400000"]
+    depth = run(load("fig5", over + ["effects.order=depth"]), 2, seed=4300)
+    both = run(load("fig5", over + ["effects.order=depth-fifo"]), 2, seed=4300)
+    assert depth.data["unsettled"].all()
+    assert not both.data["unsettled"].any() and both.summary()["ledger_residual"] < 1e-12
+    m = 0.028 * 2400 * 100   # the expected number of defects, within a few per cent
+    assert (both.data["events"] > 1.2 * DEPTH_UPDATES * m).all()   # the switch was passed
 
 
 # conventions the paper leaves open -----------------------------------------------
