@@ -16,7 +16,7 @@ Data flows one way: theory -> numerics -> paper_checks; the command line calls a
 """
 from pathlib import Path as _Path
 
-__version__ = "0.5.0"
+__version__ = "0.6.0"
 __all__ = ["__version__"]
 
 # The repository keeps the subpackages as top-level folders (theory/, numerics/,

@@ -140,7 +140,7 @@ def mc_bench(quick: bool = False) -> dict:
         t, _ = _timed(load("fig4", ["geometry.height=200"] + extra), 16, repeats=1)
         out[f"frozen_h200_{label}_seconds_per_sample"] = t / 16
     out["frozen_h200_seconds_per_sample"] = per[200]
-    for order in ("depth", "fifo"):   # the default is depth-fifo: each of its two phases alone
+    for order in ("depth", "rank", "fifo"):   # the default is staged: each of its three phases alone
         t, _ = _timed(load("fig4", ["geometry.height=200", f"effects.order={order}"]), 16, repeats=1)
         out[f"frozen_h200_{order}_order_seconds_per_sample"] = t / 16
     # periodic sides (the confined-frozen scene, 30 deg): cost against h at 2w = 500 and

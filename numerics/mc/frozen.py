@@ -18,10 +18,14 @@ Whenever a node's incoming set changes, its outputs are deleted (their targets l
 incoming chain and are recomputed in turn) and new outputs are cast.  Nodes are
 processed shallowest first (``"depth"``: a binary heap keyed by the defect's depth z; when
 every chain points down each node is then updated once, after all its inputs are final),
-first in, first out (``"fifo"``, breadth first), or, the default, ``"depth-fifo"``: shallowest
-first for up to ``DEPTH_UPDATES`` updates per defect, then first in, first out from the state
-reached (shallowest first is 2-10 times cheaper where it settles, and never settles under a
-point load in wide boxes; docs/physics.md, section 6).  Segments run
+by rank (``"rank"``: keyed by 1 + the largest rank among the node's inputs when it is
+queued, a topological order of the network as it stands, which upward chains do not
+upset), first in, first out (``"fifo"``, breadth first), or, the default,
+``"depth-rank-fifo"``: shallowest first for up to ``DEPTH_UPDATES`` updates per defect, then
+by rank for ``RANK_UPDATES`` more, then first in, first out, each from the state reached
+(shallowest first is 2-10 times cheaper than first in, first out where it settles, and never
+settles under a point load in wide boxes, where by rank mostly does; docs/physics.md,
+section 6b).  Segments run
 from node centre to node centre; chains below the cutoff are dropped (and booked).
 
 Cycles: a chain never interacts with a defect that is one of its own ancestors; it
@@ -80,12 +84,14 @@ UNIT = 1  # samples per random stream: each sample has its own (see run.py)
 SETTLED, UNSETTLED, FULL, CYCLE, LOCKED, PRUNED = 0, 1, 2, 3, 4, 5
 #: with ``effects.lock_after = L``, a defect updated REMOVE_AFTER * L times is removed
 REMOVE_AFTER = 20
-#: ``effects.order = "depth-fifo"``: shallowest first for up to DEPTH_UPDATES node updates per
-#: defect, then first in, first out from the state reached.  Where shallowest first settles it
-#: needs 1.3-2 updates per defect (Figure 4's box: 90 % of samples within 2.1); where it does not
-#: (a point load in boxes 1000 wide or more) the phase is lost work, 2 per defect against the
-#: 20-50 of first in, first out (docs/physics.md, section 6)
+#: ``effects.order = "depth-rank-fifo"`` (the default): shallowest first for up to DEPTH_UPDATES
+#: node updates per defect, then by rank for RANK_UPDATES more, then first in, first out, each
+#: from the state reached.  Where shallowest first settles it needs 1.3-2 updates per defect
+#: (Figure 4's box: 90 % of samples within 2.1); it never settles under a point load in boxes
+#: 1000 wide or more, where by rank settles most samples within 6-14 (Figure 5's box at
+#: h = 400), against first in, first out's 40-75 (docs/physics.md, section 6b)
 DEPTH_UPDATES = 2
+RANK_UPDATES = 15
 # a chain's target: a defect index >= 0, a wall (-1 - wall index), or dropped by the cutoff
 DROPPED = -10
 # columns of the chain arrays: integer ``ci`` and float ``cf``
@@ -95,7 +101,9 @@ F, NX, NZ, X0, Z0, X1, Z1 = range(7)
 # F, NX, NZ serve both)
 NY, Y0, Y1 = range(7, 10)
 # the scalar state of a settle (an int64 array, so that the helpers can update it)
-N_CHAINS, Q_HEAD, Q_LEN, STAMP, OVERFLOW, BY_DEPTH, START_IGNORE, H_CHAINS, H_RANK, TRACK, REMOVALS, SWITCH = range(12)
+N_CHAINS, Q_HEAD, Q_LEN, STAMP, OVERFLOW, BY_DEPTH, START_IGNORE, H_CHAINS, H_RANK, TRACK, REMOVALS, SWITCH, SWITCH_RANK = range(13)
+# st[BY_DEPTH]: 0 first in, first out; else a heap keyed by depth or by rank
+BY_Z, BY_RANK = 1, 2
 
 #: columns of :meth:`Network.chains` (and of the ``network_chains`` tally) in 2-D, and in 3-D
 CHAIN_COLUMNS = ("origin", "target", "force", "nx", "nz", "x0", "z0", "x1", "z1")
@@ -143,6 +151,7 @@ class Net(NamedTuple):
     rank: np.ndarray
     queue: np.ndarray
     depth: np.ndarray   # each node's depth z (the key of the depth order)
+    rkey: np.ndarray    # by rank: 1 + the largest rank among a node's inputs when it was queued
     dirty: np.ndarray
     seen: np.ndarray
     stack: np.ndarray
@@ -195,13 +204,16 @@ class Network:
         """
         seed = -1 if order_rng is None else int(order_rng.integers(2 ** 62))
         while True:
-            # a retry (order_rng) is always a shuffled first-in-first-out order: the depth
-            # order is deterministic and would only repeat itself
+            # a retry (order_rng) is always a shuffled first-in-first-out order: the heap
+            # orders are deterministic and would only repeat themselves
             order = self.scene.effects.order
-            by_depth = order in ("depth", "depth-fifo") and order_rng is None
-            switch = DEPTH_UPDATES * self.m if by_depth and order == "depth-fifo" else -1
-            net = _new_net(self.m, self._capacity, self.medium.pz, by_depth,
-                           self.scene.effects.start_in_disc == "ignore", self.dim, switch)
+            staged = order == "depth-rank-fifo" and order_rng is None
+            heap = {"depth": BY_Z, "rank": BY_RANK}.get(order, BY_Z if staged else 0) if order_rng is None else 0
+            # the update counts at which shallowest first gives way to rank, and rank to first in, first out
+            switch = DEPTH_UPDATES * self.m if staged else -1
+            switch_rank = (DEPTH_UPDATES + RANK_UPDATES) * self.m if staged else -1
+            net = _new_net(self.m, self._capacity, self.medium.pz, heap,
+                           self.scene.effects.start_in_disc == "ignore", self.dim, switch, switch_rank)
             # the cycle search starts at a quarter of the cap, so that samples that settle
             # (Figure 4: 99 % within 100 000 updates of a 500 000 cap) do not pay for it
             cap, budget = self.scene.effects.max_events, self.scene.effects.lock_after
@@ -209,7 +221,7 @@ class Network:
             # leaves out: no cycle search (the locks end the procedure instead)
             search_from = cap // 4 if budget == 0 else cap + 1
             # the order changes at the switch, and with it the map whose cycles are sought
-            search_from = max(search_from, switch)
+            search_from = max(search_from, switch, switch_rank)
             locks = Locks(np.zeros(self.m, np.int64), np.zeros(self.m, np.int8), np.zeros(self.m, np.bool_))
             status, events, period = _settle(self.medium, net, locks, self.source, self.fc, self.merging, cap, seed,
                                              self.scene.effects.cycles == "resolve", search_from, budget)
@@ -242,16 +254,19 @@ class Network:
         return np.minimum(self._state.n_in, 2)
 
 
-def _new_net(m: int, capacity: int, depth: np.ndarray, by_depth: bool, start_ignore: bool, dim: int = 2,
-             switch: int = -1) -> Net:
-    st = np.zeros(12, np.int64)
-    st[BY_DEPTH], st[START_IGNORE], st[SWITCH] = by_depth, start_ignore, switch
+def _new_net(m: int, capacity: int, depth: np.ndarray, heap: int, start_ignore: bool, dim: int = 2,
+             switch: int = -1, switch_rank: int = -1) -> Net:
+    """An empty network; ``heap`` 0 (first in, first out), BY_Z or BY_RANK; ``switch`` and
+    ``switch_rank``: the update counts of the staged order's two changes (-1: none)."""
+    st = np.zeros(13, np.int64)
+    st[BY_DEPTH], st[START_IGNORE], st[SWITCH], st[SWITCH_RANK] = heap, start_ignore, switch, switch_rank
     return Net(ci=np.empty((capacity, 3), np.int64), cf=np.empty((capacity, 7 if dim == 2 else 10)),
                alive=np.zeros(capacity, np.bool_), in_next=np.empty(capacity, np.int64),
                in_prev=np.empty(capacity, np.int64), out_next=np.empty(capacity, np.int64),
                mark=np.zeros(capacity, np.int64), in_head=-np.ones(m, np.int64), in_tail=-np.ones(m, np.int64),
                n_in=np.zeros(m, np.int64), out_head=-np.ones(m + 1, np.int64), rank=np.zeros(m + 1, np.int64),
-               queue=np.empty(m + 1, np.int64), depth=depth, dirty=np.zeros(m, np.bool_),
+               queue=np.empty(m + 1, np.int64), depth=depth, rkey=np.zeros(m, np.int64),
+               dirty=np.zeros(m, np.bool_),
                seen=np.zeros(m + 1, np.int64), stack=np.empty(capacity + 1, np.int64), st=st)
 
 
@@ -320,9 +335,14 @@ def _settle(med, net, locks, source, fc, merging, cap, seed, resolve, search_fro
                             # the state the work cap would end in recurs within one period
                             stop = events + (cap - events) % period
         if st[BY_DEPTH] and events == st[SWITCH]:
-            # shallowest first has not settled: first in, first out from the state reached
-            # (the heap's array, read in order, is the queue)
-            st[BY_DEPTH], st[Q_HEAD] = 0, 0
+            # the staged order: shallowest first has not settled, so by rank from the state
+            # reached; then, if that has not settled either, first in, first out (the heap's
+            # array, read in order, is the queue)
+            if st[BY_DEPTH] == BY_Z and st[SWITCH_RANK] > events:
+                _to_rank(net)
+                st[SWITCH] = st[SWITCH_RANK]
+            else:
+                st[BY_DEPTH], st[Q_HEAD] = 0, 0
         if st[BY_DEPTH]:
             d = _pop_shallowest(net)
         else:
@@ -578,6 +598,8 @@ def _enqueue(net, j):  # pragma: no cover - compiled
     if not net.dirty[j]:
         st = net.st
         net.dirty[j] = True
+        if st[BY_DEPTH] == BY_RANK:
+            _rank_key(net, j)
         if st[BY_DEPTH]:
             _push_by_depth(net, j)
         else:
@@ -586,8 +608,39 @@ def _enqueue(net, j):  # pragma: no cover - compiled
 
 
 @kernel(inline="always")
+def _rank_key(net, j):  # pragma: no cover - compiled
+    """The rank node j would have if updated now (1 + its inputs' largest origin rank): by
+    rank a node comes after every node it hangs from in the network as it stands, a
+    topological order of it, whatever the chains' directions."""
+    r = 0
+    c = net.in_head[j]
+    while c >= 0:
+        r = max(r, net.rank[net.ci[c, ORIGIN]])
+        c = net.in_next[c]
+    net.rkey[j] = r + 1
+
+
+@kernel
+def _to_rank(net):  # pragma: no cover - compiled
+    """Re-key the queued nodes by rank and rebuild the heap (the staged order's first change)."""
+    st = net.st
+    n = st[Q_LEN]
+    queued = net.queue[:n].copy()
+    st[Q_LEN] = 0
+    st[BY_DEPTH] = BY_RANK
+    for i in range(n):
+        _rank_key(net, queued[i])
+        _push_by_depth(net, queued[i])
+
+
+@kernel(inline="always")
 def _before(net, a, b):  # pragma: no cover - compiled
-    """Depth order: the shallower node first, ties by index (so the order is total)."""
+    """Heap order: by rank (if so ordered), then the shallower node, then the index (so the
+    order is total)."""
+    if net.st[BY_DEPTH] == BY_RANK:
+        ra, rb = net.rkey[a], net.rkey[b]
+        if ra != rb:
+            return ra < rb
     da, db = net.depth[a], net.depth[b]
     return da < db or (da == db and a < b)
 

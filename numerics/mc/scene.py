@@ -23,6 +23,8 @@ from ..laws import get_law
 RSA_COVERAGE_2D = 0.547
 #: ... and spheres at volume fraction 0.384 (3-D)
 RSA_VOLUME_3D = 0.384
+#: the frozen settle's processing orders (``effects.order``; numerics/mc/frozen.py)
+ORDERS = ("depth-rank-fifo", "fifo", "depth", "rank")
 SHIPPED = ("fig3", "fig4", "fig5", "annealed", "annealed3d", "confined", "confined3d", "confined-frozen",
            "confined-mean-field", "frozen3d")
 
@@ -78,7 +80,7 @@ class Effects:
     branching: str = "full"       # annealed: 'full' (keep every child) or 'sample'
     max_events: int = 2_000_000   # work cap per sample (collisions or defect updates)
     retries: int = 2              # frozen: reorders tried when a sample does not settle
-    order: str = "depth-fifo"     # frozen: processing order of the settle, 'depth-fifo', 'fifo' or 'depth'
+    order: str = "depth-rank-fifo"   # frozen: processing order of the settle, one of ORDERS
     cycles: str = "retry"         # frozen: a settle found in an exact cycle is 'retry'd or 'resolve'd
     start_in_disc: str = "hit"    # frozen: a source chain starting inside a disc 'hit's it or 'ignore's it
     lock_after: int = 0           # frozen: updates after which a defect's type is locked (0: never)
@@ -261,9 +263,9 @@ def validate(s: Scene) -> None:
         _fail("medium.discs", m.discs, "'straddle' (centres anywhere in the box) or 'inside' (whole discs in it)")
     if e.start_in_disc not in ("hit", "ignore"):
         _fail("effects.start_in_disc", e.start_in_disc, "'hit' or 'ignore'")
-    if e.order not in ("fifo", "depth", "depth-fifo"):
-        _fail("effects.order", e.order, "'depth-fifo' (shallowest defect first, then first in, first out), "
-              "'fifo' (first in, first out) or 'depth' (shallowest defect first)")
+    if e.order not in ORDERS:
+        _fail("effects.order", e.order, "'depth-rank-fifo' (shallowest defect first, then by rank, then first "
+              "in, first out), 'fifo' (first in, first out), 'depth' (shallowest first) or 'rank' (by rank)")
     if e.cycles not in ("retry", "resolve"):
         _fail("effects.cycles", e.cycles, "'retry' (reorder it as a sample that does not settle) or 'resolve' "
               "(end in the cycle's state with the fewest queued defects)")
@@ -281,7 +283,7 @@ def validate(s: Scene) -> None:
             or not all(isinstance(c, int) and 1 <= c <= 2000 for c in t.field_cells)):
         _fail("tallies.field_cells", t.field_cells, "[nx, nz], integers in [1, 2000]")
     if m.kind != "frozen":   # keys that only a frozen network reads: refused, not ignored
-        for key, value, default in (("effects.order", e.order, "depth-fifo"), ("effects.start_in_disc", e.start_in_disc, "hit"),
+        for key, value, default in (("effects.order", e.order, "depth-rank-fifo"), ("effects.start_in_disc", e.start_in_disc, "hit"),
                                     ("effects.cycles", e.cycles, "retry"), ("effects.lock_after", e.lock_after, 0),
                                     ("medium.discs", m.discs, "straddle")):
             if value != default:

@@ -70,7 +70,7 @@ def test_locks_change_nothing_where_the_paper_procedure_settles():
 
 def test_locks_end_a_sample_whose_paper_procedure_cycles():
     # seed 1133's Figure 4 sample enters an exact cycle of states first in, first out
-    # (measured: period 93; shallowest first then first in, first out settles it)
+    # (measured: period 93; the default staged order settles it)
     plain = _network(FIFO, 1133)
     ok, _ = plain.settle()
     assert not ok and plain.status == frozen.UNSETTLED

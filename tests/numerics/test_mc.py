@@ -333,27 +333,32 @@ def test_depth_order_reaches_a_settled_network_with_fewer_updates():
     same = np.isclose(fifo.data["bottom_integral"], depth.data["bottom_integral"], rtol=0, atol=1e-12)
     assert same.sum() >= 8   # the fixed point is not always unique: most samples reach the same one
     assert depth.data["events"].sum() < fifo.data["events"].sum()
-    # the default, shallowest first then first in, first out: where shallowest first settles
-    # within its DEPTH_UPDATES per defect, it is that network, update for update
+    # the default, shallowest first, then by rank, then first in, first out: where shallowest
+    # first settles within its DEPTH_UPDATES per defect, it is that network, update for update
     both = run(frozen(h=60.0), 12, seed=8)
-    assert frozen(h=60.0).effects.order == "depth-fifo"
+    assert frozen(h=60.0).effects.order == "depth-rank-fifo"
     assert np.array_equal(both.data["events"], depth.data["events"])
     assert np.array_equal(both.data["bottom_integral"], depth.data["bottom_integral"])
     with pytest.raises(SceneError, match="effects.order"):
         frozen(order="random")
 
 
-def test_depth_fifo_goes_on_first_in_first_out_where_shallowest_first_does_not_settle():
+def test_the_staged_order_goes_on_by_rank_where_shallowest_first_does_not_settle():
     from chainsplit.numerics.mc.frozen import DEPTH_UPDATES
     # a point load in Figure 5's 2400-wide box, h = 100 (6 800 defects): shallowest first does
-    # not settle in 400 000 updates, first in, first out does in about 150 000 (measured)
+    # not settle in 400 000 updates; first in, first out does in about 145 000, by rank in about
+    # 14 000 (measured, 8 samples)
     over = ["geometry.height=100", "effects.retries=0", "effects.max_events=400000"]
-    depth = run(load("fig5", over + ["effects.order=depth"]), 2, seed=4300)
-    both = run(load("fig5", over + ["effects.order=depth-fifo"]), 2, seed=4300)
-    assert depth.data["unsettled"].all()
-    assert not both.data["unsettled"].any() and both.summary()["ledger_residual"] < 1e-12
+    got = {o: run(load("fig5", over + [f"effects.order={o}"]), 2, seed=4300) for o in ("depth", "fifo", "rank",
+                                                                                     "depth-rank-fifo")}
+    assert got["depth"].data["unsettled"].all()
+    for o in ("fifo", "rank", "depth-rank-fifo"):
+        assert not got[o].data["unsettled"].any() and got[o].summary()["ledger_residual"] < 1e-12
+    assert (got["rank"].data["events"] < got["fifo"].data["events"] / 4).all()
+    staged = got["depth-rank-fifo"].data["events"]
     m = 0.028 * 2400 * 100   # the expected number of defects, within a few per cent
-    assert (both.data["events"] > 1.2 * DEPTH_UPDATES * m).all()   # the switch was passed
+    assert (staged > 1.2 * DEPTH_UPDATES * m).all()                 # the first switch was passed
+    assert (staged < got["fifo"].data["events"] / 2).all()          # and by rank it settled
 
 
 # conventions the paper leaves open -----------------------------------------------
