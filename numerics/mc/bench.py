@@ -158,6 +158,12 @@ def mc_bench(quick: bool = False) -> dict:
         t, r = _timed(load("fig4"), 1000, workers=2, repeats=1)
         out["fig4_h400_1000_samples_2_workers_seconds"] = t
         out["fig4_h400_unsettled_of_1000"] = int(np.sum(r.per_sample("unsettled")))
+        # Figure 5's box (2w = 2400, h = 400): seconds a sample on 2 workers, the default order
+        # and first in, first out (the default before version 0.6) in the same run
+        for label, extra in (("", []), ("_fifo_order", ["effects.order=fifo"])):
+            t, r = _timed(load("fig5", extra), 32, workers=2, repeats=1)
+            out[f"fig5_h400_seconds_per_sample_2_workers{label}"] = t / 32
+            out[f"fig5_h400_unsettled_of_32{label}"] = int(np.sum(r.per_sample("unsettled")))
     out.update(scaling(quick))
     out["max_rss_MB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     out["max_rss_children_MB"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
