@@ -102,7 +102,8 @@ F, NX, NZ, X0, Z0, X1, Z1 = range(7)
 NY, Y0, Y1 = range(7, 10)
 # the scalar state of a settle (an int64 array, so that the helpers can update it)
 N_CHAINS, Q_HEAD, Q_LEN, STAMP, OVERFLOW, BY_DEPTH, START_IGNORE, H_CHAINS, H_RANK, TRACK, REMOVALS, SWITCH, SWITCH_RANK = range(13)
-# st[BY_DEPTH]: 0 first in, first out; else a heap keyed by depth or by rank
+# st[BY_DEPTH] (the name predates the rank order): 0 first in, first out; else the heap's key,
+# BY_Z (depth) or BY_RANK
 BY_Z, BY_RANK = 1, 2
 
 #: columns of :meth:`Network.chains` (and of the ``network_chains`` tally) in 2-D, and in 3-D
@@ -208,7 +209,7 @@ class Network:
             # orders are deterministic and would only repeat themselves
             order = self.scene.effects.order
             staged = order == "depth-rank-fifo" and order_rng is None
-            heap = {"depth": BY_Z, "rank": BY_RANK}.get(order, BY_Z if staged else 0) if order_rng is None else 0
+            heap = 0 if order_rng is not None else {"depth": BY_Z, "rank": BY_RANK, "depth-rank-fifo": BY_Z}.get(order, 0)
             # the update counts at which shallowest first gives way to rank, and rank to first in, first out
             switch = DEPTH_UPDATES * self.m if staged else -1
             switch_rank = (DEPTH_UPDATES + RANK_UPDATES) * self.m if staged else -1
