@@ -1,9 +1,10 @@
 """'The final network of force chains is independent of the order in which defects are chosen.'
 
 The paper's Section 2 says it checked this.  Every sample of Figure 4's scene (h = 400,
-2w = 500, f_c = 1e-5) is settled in the scene's order (the default: shallowest first, then first
-in, first out), then again from scratch in a shuffled first-in-first-out order (``tallies.order_check``), and the two networks are compared: a single sample whose
-two networks differ refutes the claim as stated, with no statistics involved; how much the
+2w = 500, f_c = 1e-5) is settled in the scene's order (the default: shallowest first, then by
+rank, then first in, first out), then again from scratch in a shuffled first-in-first-out
+order (``tallies.order_check``), and the two networks are compared: a single sample whose two
+networks differ refutes the claim as stated, with no statistics involved; how much the
 difference moves the averages is measured beside it.
 """
 from __future__ import annotations
