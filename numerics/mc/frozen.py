@@ -727,8 +727,12 @@ def _is_ancestor(net, j, node, m):  # pragma: no cover - compiled
     the queue, but in a settled network every node was updated after its inputs last
     changed, so ranks grow along every chain and no cycle can remain.
     """
-    if net.in_head[j] < 0 and net.out_head[j] < 0:
-        return False  # a free defect is nobody's ancestor
+    if net.out_head[j] < 0:
+        # a defect that has never emitted a chain is nobody's ancestor.  (Not only the free
+        # ones: shallowest first reaches deeper targets before they are updated, and their
+        # rank 0 would prune nothing, a search of the whole cone above ``node``: in the 3-D
+        # layer at h = 400 that made an update cost 260 us, against 12 us at h = 200.)
+        return False
     rj = net.rank[j]
     if rj >= net.rank[node]:
         return False
