@@ -41,21 +41,34 @@ from .simulations import Context
 CASES_QUICK = (("independent-angles", "30deg", 400.0, 24),)
 CASES_FULL = (("independent-angles", "30deg", 400.0, 200), ("symmetric-uniform-angle", "30deg", 400.0, 200),
               ("independent-angles", "30deg", 800.0, 48), ("independent-angles", "45deg", 100.0, 48))
-#: work cap per sample by (theta_M, h), default 2 million node updates: at h = 800 (45 lambda)
-#: the first-in-first-out settle needs more (23 of 24 samples settled under 4 million); at
-#: 45 deg and h = 100 the samples that settled took under 30 000 (4 measured), so a smaller
-#: cap saves the time of those that do not
-CAPS = {("30deg", 800.0): 4_000_000, ("45deg", 100.0): 400_000}
+#: work cap per sample by (theta_M, h), else ``DEFAULT_CAP`` node updates.  At 30 deg and
+#: h = 400 the staged settle (``effects.order``, version 0.6) settles in few updates, and the
+#: cap mostly prices the samples that never settle (their shuffled retries ran to the cap):
+#: measured on 200 samples of each law, independent angles settled first time within 4 110
+#: updates (184 samples) and the symmetric law within 285 545 (149; 99 % within 86 063), the
+#: shuffled retries rescued 3 and 4 samples at 77 602-162 415 updates, and none between that
+#: and 2 million; under a cap of 2 million those 200 samples took 75 s and 276 s on 2 cores,
+#: 97 % of it in samples that did not settle.  At h = 800 (45 lambda) first in, first out
+#: needed 4 million (23 of 24 samples settled under it); staged, 18 of 24 settled first time
+#: within 7 786 updates and a retry rescued 1 at 394 192, none of the other 5 under 4 million
+#: (seed 4102, 72 s, 97 % of it in those 6).  At 45 deg and h = 100 the samples that settled
+#: took under 30 000 (4 measured), so a smaller cap saves the time of those that do not
+#: (docs/physics.md section 6a)
+DEFAULT_CAP = 2_000_000
+CAPS = {("30deg", 400.0): 500_000, ("30deg", 800.0): 1_000_000, ("45deg", 100.0): 400_000}
 #: where the paper's procedure does not settle: a few samples with a small work cap, to count
 #: (measured beyond it: at 45 deg 4 of 4 samples at h = 200 still do not settle under 10
 #: million updates, while at h = 100 most do (32 of 48); at 60 deg 3 of 4 do not at h = 50)
 UNSETTLED_FULL = (("independent-angles", "45deg", 200.0, 6), ("independent-angles", "60deg", 200.0, 6))
 #: the 3-D layer (the ``frozen3d`` scene: 2w = 100, spheres, lambda = 11.4): (law, theta_M, h,
-#: samples); a sample costs about 0.3 s at h = 100, 1.6 s at h = 200 and 18 s at h = 400
-#: (3.5 to 4 million node updates: hence the cap)
+#: samples).  First in, first out needed 3.5 to 4 million node updates at h = 400; the staged
+#: settle (version 0.6) settled 47 of 48 samples within 33 113 updates at h = 200 and 10 of 12
+#: within 66 278 at h = 400, and its shuffled retries rescued none of the other 3 under 8 million
+#: (6 retries, 33-37 s each at h = 400): hence a cap of 1 million.  A settled sample's settle
+#: takes about 0.12 s at h = 200 and 0.30 s at h = 400 (one core, 2026-12-22)
 CASES_3D_QUICK = (("independent-angles", "30deg", 100.0, 8),)
 CASES_3D_FULL = (("independent-angles", "30deg", 200.0, 48), ("independent-angles", "30deg", 400.0, 12))
-CAP_3D = 8_000_000
+CAP_3D = 1_000_000
 #: in 3-D already at 45 deg: 4 of 4 samples do not settle at h = 50 or 100 under 2 million
 #: updates, 2 of 4 at h = 25 (measured)
 UNSETTLED_3D_FULL = (("independent-angles", "45deg", 50.0, 4),)
@@ -64,7 +77,11 @@ WINDOWS = ((0.2, 0.4), (0.4, 0.6), (0.6, 0.8))
 SEED = 4100
 
 
-def scene(law: str, theta: str, h: float, max_events: int = 2_000_000):
+def scene(law: str, theta: str, h: float, max_events: int | None = None):
+    """The confined 2-D layer at depth h; ``max_events`` the work cap (None: ``CAPS`` or
+    ``DEFAULT_CAP``)."""
+    if max_events is None:
+        max_events = CAPS.get((theta, h), DEFAULT_CAP)
     return from_dict({"geometry": {"width": 500.0, "height": h, "sides": "periodic"},
                       "source": {"kind": "uniform", "spacing": 4.0},
                       "splitting": {"law": law, "theta_max": theta},
@@ -224,7 +241,7 @@ def run(ctx: Context) -> list[Check]:
     fig, (ax, ax3) = p.subplots(1, 2, figsize=(11, 4.5))
     checks = []
     for k, (law, theta, h, n) in enumerate(cases):
-        checks += _layer(ctx, ax, scene(law, theta, h, CAPS.get((theta, h), 2_000_000)), law, theta, h, n, SEED + k,
+        checks += _layer(ctx, ax, scene(law, theta, h), law, theta, h, n, SEED + k,
                          annealed_scene(law, theta, h))
     for k, (law, theta, h, n) in enumerate(CASES_3D_QUICK if ctx.quick else CASES_3D_FULL):
         checks += _layer(ctx, ax3, scene3d(law, theta, h), law, theta, h, n, SEED + 20 + k,

@@ -53,7 +53,9 @@ def mean_field_scene(cutoff: float, mf_samples: int, damped: bool = False):
     sc["medium"].update({"kind": "mean-field", "mf_samples": mf_samples})
     if damped:
         sc["medium"].update(DAMPED)
-    sc["effects"].update({"cutoff": cutoff})
+    # the mean field's own work cap stays what it was before the frozen layer's was lowered
+    # (its samples never reach it), so that its runs are unchanged
+    sc["effects"].update({"cutoff": cutoff, "max_events": fc_check.DEFAULT_CAP})
     for key in ("order", "start_in_disc", "retries"):
         sc["effects"].pop(key)
     sc["medium"].pop("discs")

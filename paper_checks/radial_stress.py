@@ -35,15 +35,24 @@ WINDOWS = ((1, 2), (2, 4), (4, 8), (8, 16))
 #: window gives 0.0898 +- 0.0019 at h = 200 and 0.0890 +- 0.0013 at h = 400)
 DEPTH_USED = 0.75
 #: (height, independent runs, samples each; a multiple of two chunks keeps both workers busy).
-#: Measured on 2 cores: the full run 364 s (the deepest windows' fall -0.0142 +- 0.0023), the
-#: quick one 21.5 s (-0.021 +- 0.0067, 3.1 errors: near the line that its statistics can decide)
+#: Measured on 2 cores: the full run 364 s first in, first out (the deepest windows' fall
+#: -0.0142 +- 0.0023; 189 s staged, version 0.6), the quick one 21.5 s (-0.021 +- 0.0067, 3.1
+#: errors: near the line that its statistics can decide); staged and with the h = 200 cap of
+#: ``CAPS``, 8.2 s (-0.0293 +- 0.0055)
 QUICK, FULL = (200.0, 4, 8), (400.0, 8, 25)
+#: work cap per sample by h (else Figure 5's scene's 2 million, which h = 400 needs: settled
+#: samples there took up to 1.5 million updates): at h = 200 the staged settle settled 39 of
+#: 40 samples (seeds 4700, 4701) within 116 953 updates, and the one that did not is in an
+#: exact cycle (period 98 737) that two shuffled retries of 2 million did not leave; it cost
+#: 9.4 of the quick run's 17 s of settling
+CAPS = {200.0: 500_000}
 
 
 def scene(h: float):
     """Figure 5's frozen box at depth ``h`` with field tallies on cells of :data:`CELL`."""
     nx, nz = int(round(load("fig5").geometry.width / CELL)), int(round(h / CELL))
-    return load("fig5", [f"geometry.height={h:g}", "tallies.fields=true", f"tallies.field_cells=[{nx},{nz}]"])
+    cap = [f"effects.max_events={CAPS[h]}"] if h in CAPS else []
+    return load("fig5", [f"geometry.height={h:g}", "tallies.fields=true", f"tallies.field_cells=[{nx},{nz}]"] + cap)
 
 
 def window_sums(fields: dict, x: np.ndarray, z: np.ndarray, lam: float, windows) -> np.ndarray:
