@@ -343,6 +343,59 @@ def test_depth_order_reaches_a_settled_network_with_fewer_updates():
         frozen(order="random")
 
 
+def _has_no_closed_loop(ch: np.ndarray, m: int) -> bool:
+    """Kahn's algorithm on the defects, the chains (origin -> target) as edges: True if every
+    defect can be taken off in topological order, i.e. no chain path returns to its start."""
+    from chainsplit.numerics.mc.frozen import C_ORIGIN, C_TARGET
+    o, t = ch[:, C_ORIGIN].astype(int), ch[:, C_TARGET].astype(int)
+    inner = (o < m) & (t >= 0) & (t < m)           # defect to defect (not the source, walls, dropped)
+    o, t = o[inner], t[inner]
+    indeg = np.bincount(t, minlength=m)
+    order = np.argsort(o, kind="stable")
+    start = np.searchsorted(o[order], np.arange(m + 1))
+    ready = list(np.flatnonzero(indeg == 0))
+    done = 0
+    while ready:
+        k = ready.pop()
+        done += 1
+        for j in t[order[start[k]:start[k + 1]]]:
+            indeg[j] -= 1
+            if indeg[j] == 0:
+                ready.append(j)
+    return done == m
+
+
+@pytest.mark.parametrize("scene,order", [
+    (("fig4", ["geometry.height=200"]), "depth-rank-fifo"), (("fig4", ["geometry.height=200"]), "fifo"),
+    (("fig4", ["geometry.height=200"]), "rank"),
+    (("frozen3d", ["geometry.height=100", "geometry.width=40"]), "depth-rank-fifo"),
+    (("frozen3d", ["geometry.height=100", "geometry.width=40"]), "fifo")])
+def test_a_settled_network_has_no_closed_loop_of_chains(scene, order):
+    # the loop test of a new chain (is its target upstream of its emitter?) is what keeps the
+    # network a tree of merges and splits; checked here from the chains alone, not the ranks
+    from chainsplit.numerics.mc.defects import place_defects
+    from chainsplit.numerics.mc.frozen import Network
+    from chainsplit.numerics.mc.geometry import Box
+    s = load(scene[0], scene[1] + [f"effects.order={order}"])
+    box = Box.from_scene(s)
+    for k in range(3):
+        rng = np.random.default_rng(40 + k)
+        d = place_defects(rng, box.half_width, box.height, s.medium.defect_density, s.medium.defect_radius,
+                          box.periodic, s.medium.discs == "inside", box.dim)
+        net = Network(s, rng, d)
+        ok, _ = net.settle()
+        assert ok
+        ch = net.chains()
+        assert _has_no_closed_loop(ch, net.m)
+        # the check can fail: a chain from a defect back to one of its forebears closes a loop
+        from chainsplit.numerics.mc.frozen import C_ORIGIN, C_TARGET
+        inner = ch[(ch[:, C_ORIGIN] < net.m) & (ch[:, C_TARGET] >= 0)]
+        a = inner[0]
+        back = a.copy()
+        back[C_ORIGIN], back[C_TARGET] = a[C_TARGET], a[C_ORIGIN]
+        assert not _has_no_closed_loop(np.vstack([ch, back]), net.m)
+
+
 def test_the_staged_order_goes_on_by_rank_where_shallowest_first_does_not_settle():
     from chainsplit.numerics.mc.frozen import DEPTH_UPDATES
     # a point load in Figure 5's 2400-wide box, h = 100 (6 800 defects): shallowest first does
