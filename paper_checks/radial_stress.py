@@ -42,9 +42,9 @@ DEPTH_USED = 0.75
 QUICK, FULL = (200.0, 4, 8), (400.0, 8, 25)
 #: work cap per sample by h (else Figure 5's scene's 2 million, which h = 400 needs: settled
 #: samples there took up to 1.5 million updates): at h = 200 the staged settle settled 39 of
-#: 40 samples (seeds 4700, 4701) within 116 953 updates, and the one that did not is in an
-#: exact cycle (period 98 737) that two shuffled retries of 2 million did not leave; it cost
-#: 9.4 of the quick run's 17 s of settling
+#: 40 samples (32 of seed 4700, 8 of seed 4701) within 116 953 updates, and the one that did
+#: not is in an exact cycle (period 98 737) that two shuffled retries of 2 million did not
+#: leave; its three attempts took 9.4 s of settling, the other 7 samples of its run 1.6 s
 CAPS = {200.0: 500_000}
 
 
