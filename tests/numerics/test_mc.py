@@ -372,9 +372,9 @@ def _has_no_closed_loop(ch: np.ndarray, m: int) -> bool:
     (("frozen3d", ["geometry.height=100", "geometry.width=40"]), "fifo")])
 def test_a_settled_network_has_no_closed_loop_of_chains(scene, order):
     # the loop test of a new chain (is its target upstream of its emitter?) is what keeps the
-    # network a tree of merges and splits; checked here from the chains alone, not the ranks
+    # network free of loops; checked here from the chains alone, not from the ranks
     from chainsplit.numerics.mc.defects import place_defects
-    from chainsplit.numerics.mc.frozen import Network
+    from chainsplit.numerics.mc.frozen import C_ORIGIN, C_TARGET, Network
     from chainsplit.numerics.mc.geometry import Box
     s = load(scene[0], scene[1] + [f"effects.order={order}"])
     box = Box.from_scene(s)
@@ -388,7 +388,6 @@ def test_a_settled_network_has_no_closed_loop_of_chains(scene, order):
         ch = net.chains()
         assert _has_no_closed_loop(ch, net.m)
         # the check can fail: a chain from a defect back to one of its forebears closes a loop
-        from chainsplit.numerics.mc.frozen import C_ORIGIN, C_TARGET
         inner = ch[(ch[:, C_ORIGIN] < net.m) & (ch[:, C_TARGET] >= 0)]
         a = inner[0]
         back = a.copy()
