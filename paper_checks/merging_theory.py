@@ -48,14 +48,14 @@ def mean_field_scene(cutoff: float, mf_samples: int, damped: bool = False):
     """The confined layer of ``frozen_confined`` filled with the mean-field medium
     (``damped``: the under-relaxed sweeps of ``DAMPED``, for a field that is self-consistent
     at a tiny cutoff; docs/physics.md section 9)."""
-    sc = fc_check.scene(LAW, THETA, H).to_dict()
+    # the frozen layer's own work cap was lowered for its unsettled samples; the mean field's
+    # samples never reach a cap, so its scene keeps the default and its runs are unchanged
+    sc = fc_check.scene(LAW, THETA, H, max_events=fc_check.DEFAULT_CAP).to_dict()
     sc.pop("name")
     sc["medium"].update({"kind": "mean-field", "mf_samples": mf_samples})
     if damped:
         sc["medium"].update(DAMPED)
-    # the mean field's own work cap stays what it was before the frozen layer's was lowered
-    # (its samples never reach it), so that its runs are unchanged
-    sc["effects"].update({"cutoff": cutoff, "max_events": fc_check.DEFAULT_CAP})
+    sc["effects"].update({"cutoff": cutoff})
     for key in ("order", "start_in_disc", "retries"):
         sc["effects"].pop(key)
     sc["medium"].pop("discs")
