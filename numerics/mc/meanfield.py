@@ -36,6 +36,7 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import NamedTuple
 
 import numpy as np
+from numba.np.random.random_methods import buffered_bounded_lemire_uint32
 
 from ..jit import kernel
 from ..sampling import W1, W2, child_dirs
@@ -122,7 +123,8 @@ def cells(scene: Scene) -> tuple[int, int]:
 
 def _grid(scene: Scene, nx: int, nz: int, record: range | None) -> Grid:
     box, e = Box.from_scene(scene), scene.effects
-    slabs = scene.tallies.field_cells[1] if scene.tallies.merging_stats else 0
+    # a field measurement keeps only its arrivals: no merging statistics (they draw no numbers)
+    slabs = scene.tallies.field_cells[1] if scene.tallies.merging_stats and record is None else 0
     lo, hi = (record.start, record.stop) if record is not None else (0, 0)
     return Grid(box.half_width, box.height, box.periodic, scene.mean_free_path, nx, nz,
                 e.cutoff if e.small_forces == "cutoff" else 0.0, e.max_events, slabs,
@@ -229,6 +231,7 @@ def _run(scene: Scene, rngs: list, n_samples: int, field: MeanField, record: ran
     recorded = []
     law, thm = scene.law, scene.theta_max
     st = np.zeros(6, np.int64)
+    en_mu = _exp_neg(field.mu)
     for b, rng in enumerate(rngs):
         k0 = b * UNIT if not recording else 0
         nb = min(UNIT, n_samples - k0) if not recording else n_samples
@@ -248,7 +251,7 @@ def _run(scene: Scene, rngs: list, n_samples: int, field: MeanField, record: ran
             while True:
                 sc = Scores(tally.walls[k], tally.row, dropped[k], exchange[k], tally.vec["capped"][k], arrivals,
                             ms[k], incoming[k], angles[k], bottom_f, flights, rec)
-                status = _walk(rng, st, stack, splits, field.mu, field.partners, field.start, grid, sc)
+                status = _walk(rng, st, stack, splits, field.mu, en_mu, field.partners, field.start, grid, sc)
                 if grid.fields_on and st[FLIGHTS]:
                     fl = flights[:st[FLIGHTS]]
                     tally.track(np.full(fl.shape[0], k), fl[:, [FL_X, FL_Z]], fl[:, [FL_NX, FL_NZ]], fl[:, FL_F],
@@ -303,9 +306,10 @@ def _merging_stats(out, ms, incoming, angles, bottom_hist, scene) -> None:
 
 
 @kernel(nogil=True)   # the field's measurements run it in threads
-def _walk(rng, st, stack, splits, mu, partners, start, g, sc):  # pragma: no cover - compiled
+def _walk(rng, st, stack, splits, mu, en_mu, partners, start, g, sc):  # pragma: no cover - compiled
     """Run one sample's chains from the stack until it is empty (DONE) or a resource runs
-    out (NEED: the chain in flight is pushed back; the caller refills and calls again)."""
+    out (NEED: the chain in flight is pushed back; the caller refills and calls again).
+    ``en_mu`` is exp(-mu) per cell (:func:`_exp_neg`)."""
     w, h, periodic, lam, fc = g.w, g.h, g.periodic, g.lam, g.fc
     ns, pi, nf, nr, ev, nb = st[STACK], st[POOL_AT], st[FLIGHTS], st[RECORDED], st[EVENTS], st[BOTTOM_N]
     npool, nfl, nstack, nrec, nbot = splits.shape[1], sc.flights.shape[0], stack.shape[0], sc.rec.shape[0], \
@@ -335,8 +339,11 @@ def _walk(rng, st, stack, splits, mu, partners, start, g, sc):  # pragma: no cov
                 nf += 1
             if slabs:
                 _crossings(sc, z, ze, nx, nz, f, h, slabs)
-            if periodic:
-                xe = (xe + w) % (2 * w) - w
+            if periodic:   # % calls a helper: only for a flight that crosses a side
+                u = xe + w
+                if u < 0.0 or u >= 2 * w:
+                    u = u % (2 * w)
+                xe = u - w
             if not inside:
                 score_exit(sc.walls, sc.row, wall, xe, 0.0, nx, 0.0, nz, f, w, True)
                 if wall == 1 and slabs:
@@ -356,7 +363,7 @@ def _walk(rng, st, stack, splits, mu, partners, start, g, sc):  # pragma: no cov
             if g.record and g.rec_lo <= cell < g.rec_hi:
                 sc.rec[nr, 0], sc.rec[nr, 1], sc.rec[nr, 2] = cell, f * nx, f * nz
                 nr += 1
-            k = rng.poisson(mu[cell]) if mu[cell] > 0 else 0
+            k = _poisson(rng, mu[cell], en_mu[cell])
             js = min(max(int(z / h * slabs), 0), slabs - 1) if slabs else 0
             if k == 0:
                 if slabs:
@@ -385,7 +392,7 @@ def _walk(rng, st, stack, splits, mu, partners, start, g, sc):  # pragma: no cov
                 p0, npart = start[cell], start[cell + 1] - start[cell]
                 for _ in range(k):
                     if npart > 0:
-                        j = p0 + rng.integers(0, npart)
+                        j = p0 + _pick(rng, npart)
                         px, pz = partners[j, 0], partners[j, 1]
                     else:   # no population measured yet: a copy of the arriving chain
                         px, pz = f * nx, f * nz
@@ -411,6 +418,42 @@ def _walk(rng, st, stack, splits, mu, partners, start, g, sc):  # pragma: no cov
             break
     st[STACK], st[POOL_AT], st[FLIGHTS], st[RECORDED], st[EVENTS], st[BOTTOM_N] = ns, pi, nf, nr, ev, nb
     return status
+
+
+@kernel
+def _exp_neg(mu):  # pragma: no cover - compiled
+    """exp(-mu) elementwise, by the compiled exp that numpy's Poisson draw in a kernel uses
+    (numpy's own vectorized exp may differ from it in the last bit)."""
+    out = np.empty(mu.shape[0])
+    for i in range(mu.shape[0]):
+        out[i] = np.exp(-mu[i])
+    return out
+
+
+@kernel(inline="always")
+def _poisson(rng, m, en):  # pragma: no cover - compiled
+    """``rng.poisson(m)`` (0 for m <= 0), draw for draw, given ``en`` = exp(-m): below
+    m = 10 numpy's multiplication method, whose exp(-m) is otherwise recomputed per draw."""
+    if m >= 10.0:
+        return rng.poisson(m)
+    if not m > 0.0:
+        return 0
+    k, prod = 0, rng.random()
+    while prod > en:
+        k += 1
+        prod *= rng.random()
+    return k
+
+
+@kernel(inline="always")
+def _pick(rng, n):  # pragma: no cover - compiled
+    """``rng.integers(0, n)``, draw for draw, without its one-element array (a heap
+    allocation per draw, 8 times the cost): numpy's bounded Lemire draw, called directly."""
+    if n == 1:
+        return 0
+    if n - 1 >= 0xFFFFFFFF:
+        return rng.integers(0, n)
+    return np.int64(buffered_bounded_lemire_uint32(rng.bit_generator, np.uint32(n - 1)))
 
 
 @kernel(inline="always")

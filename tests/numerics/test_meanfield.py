@@ -45,6 +45,38 @@ def test_same_seed_same_numbers_whatever_the_chunks():
     assert np.array_equal(r1.data["mf_arrivals"], r2.data["mf_arrivals"])
 
 
+def test_the_walks_poisson_and_partner_draws_are_numpys_draw_for_draw():
+    # the walk draws K and a partner's index by its own helpers (no exp, no array per
+    # draw); the same stream must give numpy's own Generator.poisson and .integers, and
+    # leave the stream where those leave it
+    import numba
+
+    from chainsplit.numerics.mc.meanfield import _exp_neg, _pick, _poisson
+
+    @numba.njit
+    def ours(rng, mus, en, ns, out):
+        for i in range(out.shape[0]):
+            out[i, 0] = _poisson(rng, mus[i], en[i])
+            out[i, 1] = _pick(rng, ns[i])
+        return rng.random()
+
+    @numba.njit
+    def numpys(rng, mus, ns, out):
+        for i in range(out.shape[0]):
+            out[i, 0] = rng.poisson(mus[i]) if mus[i] > 0 else 0
+            out[i, 1] = rng.integers(0, ns[i])
+        return rng.random()
+
+    g = np.random.default_rng(0)
+    mus = np.concatenate([[0.0, 1e-12, 9.999, 10.0, 35.0], g.uniform(0, 3, 4000)])
+    ns = np.concatenate([[1, 2, 3, 2 ** 32 - 1, 2 ** 32, 2 ** 32 + 7], g.integers(1, 50_000, mus.size - 6)])
+    a, b = np.empty((mus.size, 2), np.int64), np.empty((mus.size, 2), np.int64)
+    ra, rb = (np.random.Generator(np.random.SFC64(42)) for _ in range(2))
+    assert ours(ra, mus, _exp_neg(mus), ns, a) == numpys(rb, mus, ns, b)
+    assert np.array_equal(a, b)
+    assert a[:, 0].max() > 20 and len(set(a[:5, 1])) > 1   # both branches of each were taken
+
+
 def test_every_arrival_of_the_measured_row_becomes_a_partner():
     # a field measurement records the arrivals of its row only; with one sweep (no
     # damping) each cell's mu is its arrivals / (rho area samples), so its partner count,
