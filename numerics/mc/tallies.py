@@ -55,6 +55,35 @@ def _add_at(target: np.ndarray, rows: np.ndarray, cols, values: np.ndarray) -> N
     block += np.bincount(flat, weights=values, minlength=block.size).reshape(block.shape)
 
 
+@kernel
+def _track(fields, sid, pos, dirs, f, ell, u, w, h, periodic, nx, nz):  # pragma: no cover - compiled
+    """``ChunkTally.track``'s scores: flight i at the point ``u[i]`` of its length, in the
+    cell it falls in, for the six fields (the order of :data:`FIELDS`).  Summed first into
+    a block of the rows hit, flight by flight, and the block then added: the sums and
+    their rounding of :func:`_add_at`."""
+    lo, hi = sid.min(), sid.max() + 1
+    block = np.zeros((hi - lo, fields.shape[1], fields.shape[2]))
+    last = pos.shape[1] - 1
+    for i in range(sid.shape[0]):
+        s = u[i] * ell[i]
+        x, z = pos[i, 0] + s * dirs[i, 0], pos[i, last] + s * dirs[i, last]
+        if periodic:   # a flight across the seam is scored where it really is
+            x = (x + w) % (2 * w) - w
+        ix = min(max(int((x + w) / (2 * w) * nx), 0), nx - 1)
+        iz = min(max(int(z / h * nz), 0), nz - 1)
+        cell = iz * nx + ix
+        a, b = dirs[i, 0], dirs[i, last]
+        fl = f[i] * ell[i]
+        r = block[sid[i] - lo]
+        r[0, cell] += fl
+        r[1, cell] += fl * a
+        r[2, cell] += fl * b
+        r[3, cell] += fl * (a * a)
+        r[4, cell] += fl * (a * b)
+        r[5, cell] += fl * (b * b)
+    fields[lo:hi] += block
+
+
 class ChunkTally:
     """Accumulates what one chunk of samples scores (only the tallies asked for).
 
@@ -118,19 +147,9 @@ class ChunkTally:
         the whole y range): the whole flight is scored at one uniformly drawn point of it,
         which is unbiased for every cell."""
         u = rng.random(sid.size)
-        p = pos + (u * ell)[:, None] * dirs
-        w, h = self.box.half_width, self.box.height
-        x = p[:, 0]
-        if self.box.periodic:   # a flight across the seam is scored where it really is
-            x = (x + w) % (2 * w) - w
-        ix = np.clip(((x + w) / (2 * w) * self.nx).astype(np.intp), 0, self.nx - 1)
-        iz = np.clip((p[:, -1] / h * self.nz).astype(np.intp), 0, self.nz - 1)
-        cell = iz * self.nx + ix
-        nx_, nz_ = dirs[:, 0], dirs[:, -1]
-        fl = f * ell
-        ncell = self.nx * self.nz
-        for k, g in enumerate((1.0, nx_, nz_, nx_ * nx_, nx_ * nz_, nz_ * nz_)):  # the order of FIELDS
-            _add_at(self.fields, sid, k * ncell + cell, fl * g)
+        if sid.size:
+            _track(self.fields, sid, pos, dirs, f, ell, u, self.box.half_width, self.box.height,
+                   self.box.periodic, self.nx, self.nz)
 
     # result --------------------------------------------------------------------
     def result(self) -> dict:

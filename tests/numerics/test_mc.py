@@ -219,6 +219,36 @@ def test_frozen_uniform_load_and_fields():
     assert t.fields[0, 0].sum() == pytest.approx(fl, rel=1e-12) and fl > 40.0
 
 
+@pytest.mark.parametrize("dim, periodic", [(2, True), (2, False), (3, True)])
+def test_field_track_scores_each_flight_at_its_drawn_point(dim, periodic):
+    # the compiled track-length tally against the estimator written out in numpy: the
+    # point u l along the flight, wrapped across a periodic seam, in its (x, z) cell,
+    # f l g(n) added for the six fields by np.add.at (another order of the sums: allclose)
+    from chainsplit.numerics.mc.tallies import FIELDS, ChunkTally
+    s = annealed(geometry={"dim": dim, "sides": "periodic" if periodic else "absorbing"},
+                 tallies={"fields": True, "field_cells": [7, 9]})
+    g = np.random.default_rng(3)
+    n, w, h = 5000, 50.0, 40.0
+    sid = g.integers(0, 6, n)
+    pos = np.column_stack([g.uniform(-w, w, (n, dim - 1)), g.uniform(0, h, n)])
+    d = g.normal(size=(n, dim))
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    f, ell = g.exponential(size=n), g.exponential(30.0, n)
+    t = ChunkTally(s, 6)
+    t.track(sid, pos, d, f, ell, np.random.default_rng(9))
+    u = np.random.default_rng(9).random(n)
+    p = pos + (u * ell)[:, None] * d
+    x = (p[:, 0] + w) % (2 * w) - w if periodic else p[:, 0]
+    assert np.any(np.abs(p[:, 0]) > w)   # points beyond the sides: wrapped, or clipped to the side's cells
+    cell = np.clip((p[:, -1] / h * 9).astype(int), 0, 8) * 7 + np.clip(((x + w) / (2 * w) * 7).astype(int), 0, 6)
+    want = np.zeros((6, 6, 63))
+    a, b = d[:, 0], d[:, -1]
+    for k, gk in enumerate((np.ones(n), a, b, a * a, a * b, b * b)):   # the order of FIELDS
+        np.add.at(want, (sid, k, cell), f * ell * gk)
+    assert len(FIELDS) == 6
+    np.testing.assert_allclose(t.fields, want, rtol=1e-12, atol=1e-12)
+
+
 def test_cli_simulate_json(tmp_path, capsys):
     assert main(["simulate", "annealed", "--samples", "20", "--seed", "1", "--out", str(tmp_path), "--json",
                  "--set", "geometry.height=30"]) == 0
