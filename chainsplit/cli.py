@@ -195,7 +195,7 @@ def cmd_simulate(args) -> int:
         print(f"  bottom integral = {summary['bottom_integral']:.5f} +- {summary['bottom_integral_error']:.5f}"
               f"  ({'trustworthy' if st.get('trustworthy') else 'NOT trustworthy: ' + '; '.join(st.get('problems', []))})")
     if summary.get("field_self_consistent") in ("no", "undecided"):
-        ez, ee = summary["exchange_mean"][1], summary["exchange_mean_error"][1]
+        ez, ee = summary["exchange_mean"][-1], summary["exchange_mean_error"][-1]
         why = ("beyond 3 standard errors of zero" if summary["field_self_consistent"] == "no" else
                "too uncertain to say it vanishes")
         print(f"  WARNING: the mean field is not known to be self-consistent: the z exchange (force handed on in "

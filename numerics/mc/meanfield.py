@@ -25,6 +25,12 @@ that seed (by iteration, row and part), run on the run's workers as threads (the
 releases the GIL) and combined in part order: the field does not depend on the number of
 workers.
 
+In 3-D the walk is the same with one more coordinate (spheres: mu = pi a^2 Lambda, and the
+children's plane at a uniform azimuth, as in the annealed medium), for a laterally uniform
+layer only (periodic sides, a uniform load): its field is then one column of cells in
+depth, which the scene enforces.  The merging statistics are per unit area of the top
+there, and their angle histogram is of the direction's projection on the x-z plane.
+
 The force ledger of a sample has one more term, the *exchange*: force handed on by chains
 that end in a merge minus force received from partners.  It vanishes on average exactly
 when the field is self-consistent; its mean and error are reported.
@@ -51,9 +57,9 @@ UNIT = 64            # samples per random stream
 FIELD_STREAM = 2 ** 40   # spawn key of the field's random stream (far from any unit's)
 FIELD_PARTS = 4      # parts of a field measurement (their own streams; run in parallel)
 DONE, NEED = 0, 1
-# the stack's columns, and the flight buffer's (fields)
-SX, SZ, SNX, SNZ, SF = range(5)
-FL_F, FL_L, FL_X, FL_Z, FL_NX, FL_NZ = range(6)
+# the stack's columns, and the flight buffer's (fields); y and n_y last (0 in 2-D)
+SX, SZ, SNX, SNZ, SF, SY, SNY = range(7)
+FL_F, FL_L, FL_X, FL_Z, FL_NX, FL_NZ, FL_Y, FL_NY = range(8)
 # scalar state of a call of _walk
 STACK, POOL_AT, FLIGHTS, RECORDED, EVENTS, BOTTOM_N = range(6)
 
@@ -67,7 +73,7 @@ class MeanField(NamedTuple):
     nx: int
     nz: int
     mu: np.ndarray            # (nx nz,)
-    partners: np.ndarray      # (arrivals, 2): f n_x, f n_z, grouped by cell
+    partners: np.ndarray      # (arrivals, 3): f n_x, f n_z, f n_y (0 in 2-D), grouped by cell
     start: np.ndarray         # (nx nz + 1,) int64: cell c's are partners[start[c]:start[c+1]];
                               # none: partners copy the arriving chain
     history: tuple            # per measurement: dict of convergence numbers
@@ -94,18 +100,18 @@ class Grid(NamedTuple):
 
 
 class Scores(NamedTuple):
-    walls: np.ndarray       # (walls, 2) of the sample
+    walls: np.ndarray       # (walls, D) of the sample
     row: np.ndarray
-    dropped: np.ndarray     # (4,) of the sample: vector (x, z), chains, |f|
-    exchange: np.ndarray    # (4,): given x, z; received x, z
-    capped: np.ndarray      # (2,) of the sample: force of the chains stopped by the work cap
+    dropped: np.ndarray     # (D + 2,) of the sample: vector (x, [y,] z), chains, |f|
+    exchange: np.ndarray    # (2 D,): given (x, [y,] z); received (x, [y,] z)
+    capped: np.ndarray      # (D,) of the sample: force of the chains stopped by the work cap
     arrivals: np.ndarray    # (cells,) of the chunk
     ms: np.ndarray          # (8, slabs): crossing, force, split, merge, merge in, merge out, split in, -
     incoming: np.ndarray    # (MAX_INCOMING - 1,)
     angles: np.ndarray      # (2, ANGLE_BINS)
     bottom_f: np.ndarray    # forces reaching the bottom (buffer) ...
-    flights: np.ndarray     # (BLOCK, 6)
-    rec: np.ndarray         # (cap, 3): cell, f n_x, f n_z
+    flights: np.ndarray     # (BLOCK, 8): the FL_ columns
+    rec: np.ndarray         # (cap, 4): cell, f n_x, f n_z, f n_y
 
 
 def cells(scene: Scene) -> tuple[int, int]:
@@ -154,11 +160,12 @@ def prepare(scene: Scene, seed: int, workers: int = 1) -> MeanField:
     nx, nz = cells(scene)
     n_cells = nx * nz
     mu = np.ones(n_cells)
-    groups = [np.zeros((0, 2))] * n_cells
+    groups = [np.zeros((0, 3))] * n_cells
     if not scene.effects.merging:   # no partners ever: the annealed process, chain by chain
         return MeanField(nx, nz, np.zeros(n_cells), *_pack(groups), ())
     box = Box.from_scene(scene)
-    area = 2 * box.half_width * box.height / n_cells
+    dim = scene.geometry.dim
+    area = (2 * box.half_width) ** (dim - 1) * box.height / n_cells   # a cell's area (3-D: volume)
     rho = scene.medium.defect_density
     history = []
     n, damping = scene.medium.mf_samples, float(scene.medium.mf_damping)
@@ -178,7 +185,7 @@ def prepare(scene: Scene, seed: int, workers: int = 1) -> MeanField:
                 arrivals = sum(o["arrivals"] for o in parts)
                 measured = arrivals[cols] / (rho * area * n)
                 new_mu = measured if it == 0 else damping * mu[cols] + (1 - damping) * measured
-                ex = np.concatenate([o["exchange"][:, 1] for o in parts])
+                ex = np.concatenate([o["exchange"][:, dim - 1] for o in parts])   # z
                 history.append({"row": row, "iteration": it,
                                 "max_change_mu": float(np.max(np.abs(measured - mu[cols]))),
                                 "mu_row_mean": float(measured.mean()), "exchange_z": float(ex.mean()),
@@ -201,7 +208,15 @@ def _pack(groups: list) -> tuple[np.ndarray, np.ndarray]:
     """Per-cell arrays of force vectors as one array and the cells' offsets into it."""
     start = np.zeros(len(groups) + 1, np.int64)
     start[1:] = np.cumsum([g.shape[0] for g in groups])
-    return np.concatenate(groups) if start[-1] else np.zeros((0, 2)), start
+    return np.concatenate(groups) if start[-1] else np.zeros((0, 3)), start
+
+
+def _stack_sources(stack: np.ndarray, pos: np.ndarray, dirs: np.ndarray, f: np.ndarray) -> None:
+    """A sample's source chains into the walk's stack (columns SX ... SNY; y, n_y 0 in 2-D)."""
+    n, last = f.shape[0], pos.shape[1] - 1
+    stack[:n, SX], stack[:n, SZ], stack[:n, SNX], stack[:n, SNZ], stack[:n, SF] = \
+        pos[:, 0], pos[:, last], dirs[:, 0], dirs[:, last], f
+    stack[:n, SY], stack[:n, SNY] = (pos[:, 1], dirs[:, 1]) if last == 2 else (0.0, 0.0)
 
 
 def simulate_chunk(scene: Scene, rngs: list, n_samples: int, field: MeanField) -> dict:
@@ -217,45 +232,47 @@ def _run(scene: Scene, rngs: list, n_samples: int, field: MeanField, record: ran
     tally = ChunkTally(scene, n_samples, UNIT if not recording else n_samples)
     n_cells = field.nx * field.nz
     arrivals = np.zeros(n_cells)
-    exchange = np.zeros((n_samples, 4))
-    dropped = np.zeros((n_samples, 4))
+    dim = scene.geometry.dim
+    exchange = np.zeros((n_samples, 2 * dim))
+    dropped = np.zeros((n_samples, dim + 2))
     slabs = max(grid.slabs, 1)
     ms = np.zeros((n_samples, 8, slabs))
     incoming = np.zeros((n_samples, MAX_INCOMING - 1))
     angles = np.zeros((n_samples, 2, ANGLE_BINS))
     bottom_hist = np.zeros((n_samples, FORCE_EDGES.size - 1))
-    stack = np.empty((1024, 5))
-    flights = np.empty((1 << 14 if grid.fields_on else 1, 6))
-    rec = np.empty((1 << 16 if recording else 1, 3))
+    stack = np.empty((1024, 7))
+    flights = np.empty((1 << 14 if grid.fields_on else 1, 8))
+    rec = np.empty((1 << 16 if recording else 1, 4))
     bottom_f = np.empty(1 << 12)
     recorded = []
     law, thm = scene.law, scene.theta_max
     st = np.zeros(6, np.int64)
     en_mu = _exp_neg(field.mu)
+    dim_tag = np.empty((0,) * dim)
     for b, rng in enumerate(rngs):
         k0 = b * UNIT if not recording else 0
         nb = min(UNIT, n_samples - k0) if not recording else n_samples
         sid, pos, dirs, f = source_chains(scene, rng, nb)
         tally.applied(sid + k0, f[:, None] * dirs)
         starts = np.searchsorted(sid, np.arange(nb + 1))
-        splits = law.pool(rng, 4096, thm, 2)
+        splits = law.pool(rng, 4096, thm, dim)
         for j in range(nb):
             k = k0 + j
-            src = np.column_stack([pos[starts[j]:starts[j + 1]], dirs[starts[j]:starts[j + 1]],
-                                   f[starts[j]:starts[j + 1]]])
-            if src.shape[0] > stack.shape[0]:
-                stack = np.empty((2 * src.shape[0], 5))
-            stack[:src.shape[0]] = src
+            c = slice(starts[j], starts[j + 1])
+            if c.stop - c.start > stack.shape[0]:
+                stack = np.empty((2 * (c.stop - c.start), 7))
+            _stack_sources(stack, pos[c], dirs[c], f[c])
             st[:] = 0
-            st[STACK] = src.shape[0]
+            st[STACK] = c.stop - c.start
             while True:
                 sc = Scores(tally.walls[k], tally.row, dropped[k], exchange[k], tally.vec["capped"][k], arrivals,
                             ms[k], incoming[k], angles[k], bottom_f, flights, rec)
-                status = _walk(rng, st, stack, splits, field.mu, en_mu, field.partners, field.start, grid, sc)
+                status = _walk(rng, st, stack, splits, field.mu, en_mu, field.partners, field.start, grid, sc,
+                               dim_tag)
                 if grid.fields_on and st[FLIGHTS]:
                     fl = flights[:st[FLIGHTS]]
-                    tally.track(np.full(fl.shape[0], k), fl[:, [FL_X, FL_Z]], fl[:, [FL_NX, FL_NZ]], fl[:, FL_F],
-                                fl[:, FL_L], rng)
+                    xs, ns_ = ([FL_X, FL_Z], [FL_NX, FL_NZ]) if dim == 2 else ([FL_X, FL_Y, FL_Z], [FL_NX, FL_NY, FL_NZ])
+                    tally.track(np.full(fl.shape[0], k), fl[:, xs], fl[:, ns_], fl[:, FL_F], fl[:, FL_L], rng)
                     st[FLIGHTS] = 0
                 if recording and st[RECORDED]:
                     recorded.append(rec[:st[RECORDED]].copy())
@@ -263,7 +280,7 @@ def _run(scene: Scene, rngs: list, n_samples: int, field: MeanField, record: ran
                 if status == DONE:
                     break
                 if st[POOL_AT] >= splits.shape[1]:
-                    splits = law.pool(rng, 16384, thm, 2)
+                    splits = law.pool(rng, 16384, thm, dim)
                     st[POOL_AT] = 0
                 if st[STACK] + 2 > stack.shape[0]:
                     stack = np.concatenate([stack, np.empty_like(stack)])
@@ -276,16 +293,16 @@ def _run(scene: Scene, rngs: list, n_samples: int, field: MeanField, record: ran
             tally.close(k)
         if recording:
             break
-    tally.vec["dropped"] += dropped[:, :2]
-    tally.dropped_abs += dropped[:, 3]
+    tally.vec["dropped"] += dropped[:, :dim]
+    tally.dropped_abs += dropped[:, dim + 1]
     # the exchange closes the ledger: force handed on in merges minus force received
-    tally.vec["exchange"] += exchange[:, :2] - exchange[:, 2:]
+    tally.vec["exchange"] += exchange[:, :dim] - exchange[:, dim:]
     out = tally.result()
     out["exchange_parts"] = exchange
-    out["dropped_chains"] = dropped[:, 2]
+    out["dropped_chains"] = dropped[:, dim]
     if recording:
         out["arrivals"] = arrivals
-        out["recorded"] = np.concatenate(recorded) if recorded else np.zeros((0, 3))
+        out["recorded"] = np.concatenate(recorded) if recorded else np.zeros((0, 4))
         return out
     out["mf_arrivals"] = arrivals[None, :]
     if grid.slabs:
@@ -295,7 +312,7 @@ def _run(scene: Scene, rngs: list, n_samples: int, field: MeanField, record: ran
 
 def _merging_stats(out, ms, incoming, angles, bottom_hist, scene) -> None:
     """The frozen engine's merging statistics (``network_stats``), per unit width or area."""
-    width, h = scene.geometry.width, scene.geometry.height
+    width, h = scene.geometry.width ** (scene.geometry.dim - 1), scene.geometry.height   # 3-D: the top's area
     area = width * h / ms.shape[2]
     out["ms_crossing"], out["ms_force"] = ms[:, 0] / width, ms[:, 1] / width
     out["ms_split"], out["ms_merge"] = ms[:, 2] / area, ms[:, 3] / area
@@ -306,36 +323,43 @@ def _merging_stats(out, ms, incoming, angles, bottom_hist, scene) -> None:
 
 
 @kernel(nogil=True)   # the field's measurements run it in threads
-def _walk(rng, st, stack, splits, mu, en_mu, partners, start, g, sc):  # pragma: no cover - compiled
+def _walk(rng, st, stack, splits, mu, en_mu, partners, start, g, sc, dim_tag):  # pragma: no cover - compiled
     """Run one sample's chains from the stack until it is empty (DONE) or a resource runs
     out (NEED: the chain in flight is pushed back; the caller refills and calls again).
-    ``en_mu`` is exp(-mu) per cell (:func:`_exp_neg`)."""
+    ``en_mu`` is exp(-mu) per cell (:func:`_exp_neg`).  In 2-D y and n_y stay 0;
+    ``dim_tag`` is an empty array with D dimensions: its ndim is part of its type, so
+    that 2-D is a constant of the compiled walk and its 3-D branches cost it nothing (as
+    run-time tests they cost the 2-D walk 12 %)."""
+    planar = dim_tag.ndim == 2
     w, h, periodic, lam, fc = g.w, g.h, g.periodic, g.lam, g.fc
     ns, pi, nf, nr, ev, nb = st[STACK], st[POOL_AT], st[FLIGHTS], st[RECORDED], st[EVENTS], st[BOTTOM_N]
     npool, nfl, nstack, nrec, nbot = splits.shape[1], sc.flights.shape[0], stack.shape[0], sc.rec.shape[0], \
         sc.bottom_f.shape[0]
     slabs = g.slabs
+    last = 1 if planar else 2   # the index of z in a force vector
     status = DONE
     while ns > 0:
         ns -= 1
         x, z, nx, nz, f = stack[ns, SX], stack[ns, SZ], stack[ns, SNX], stack[ns, SNZ], stack[ns, SF]
+        y, ny = stack[ns, SY], stack[ns, SNY]
         need = False
         while True:
             if pi >= npool or nf >= nfl or ns + 2 > nstack or (g.record and nr >= nrec) or nb >= nbot:
                 need = True
                 break
             ell = lam * rng.standard_exponential()
-            xe, ze = x + ell * nx, z + ell * nz
-            inside = 0.0 <= ze <= h and (periodic or -w <= xe <= w)
+            xe, ye, ze = x + ell * nx, y + ell * ny, z + ell * nz
+            inside = 0.0 <= ze <= h and (periodic or (-w <= xe <= w and (planar or -w <= ye <= w)))
             wall = -1
             if not inside:
-                tw, wall = wall_distance(x, 0.0, z, nx, 0.0, nz, w, h, True, periodic)
+                tw, wall = wall_distance(x, y, z, nx, ny, nz, w, h, planar, periodic)
                 ell = min(ell, tw)
-                xe, ze = x + ell * nx, z + ell * nz
+                xe, ye, ze = x + ell * nx, y + ell * ny, z + ell * nz
             if g.fields_on:
                 fl = sc.flights
                 fl[nf, FL_F], fl[nf, FL_L], fl[nf, FL_X], fl[nf, FL_Z], fl[nf, FL_NX], fl[nf, FL_NZ] = \
                     f, ell, x, z, nx, nz
+                fl[nf, FL_Y], fl[nf, FL_NY] = y, ny
                 nf += 1
             if slabs:
                 _crossings(sc, z, ze, nx, nz, f, h, slabs)
@@ -344,24 +368,31 @@ def _walk(rng, st, stack, splits, mu, en_mu, partners, start, g, sc):  # pragma:
                 if u < 0.0 or u >= 2 * w:
                     u = u % (2 * w)
                 xe = u - w
+                if not planar:
+                    u = ye + w
+                    if u < 0.0 or u >= 2 * w:
+                        u = u % (2 * w)
+                    ye = u - w
             if not inside:
-                score_exit(sc.walls, sc.row, wall, xe, 0.0, nx, 0.0, nz, f, w, True)
+                score_exit(sc.walls, sc.row, wall, xe, ye, nx, ny, nz, f, w, planar)
                 if wall == 1 and slabs:
                     sc.bottom_f[nb] = f
                     nb += 1
                 break
-            x, z = xe, ze
+            x, y, z = xe, ye, ze
             ev += 1
             if ev > g.cap:   # over the work cap: the chain stops here, its force booked as capped
                 sc.capped[0] += f * nx
-                sc.capped[1] += f * nz
+                sc.capped[last] += f * nz
+                if not planar:
+                    sc.capped[1] += f * ny
                 break
             ix = min(max(int((x + w) / (2 * w) * g.nx), 0), g.nx - 1)
             iz = min(max(int(z / h * g.nz), 0), g.nz - 1)
             cell = iz * g.nx + ix
             sc.arrivals[cell] += 1.0
             if g.record and g.rec_lo <= cell < g.rec_hi:
-                sc.rec[nr, 0], sc.rec[nr, 1], sc.rec[nr, 2] = cell, f * nx, f * nz
+                sc.rec[nr, 0], sc.rec[nr, 1], sc.rec[nr, 2], sc.rec[nr, 3] = cell, f * nx, f * nz, f * ny
                 nr += 1
             k = _poisson(rng, mu[cell], en_mu[cell])
             js = min(max(int(z / h * slabs), 0), slabs - 1) if slabs else 0
@@ -369,16 +400,17 @@ def _walk(rng, st, stack, splits, mu, en_mu, partners, start, g, sc):  # pragma:
                 if slabs:
                     sc.ms[2, js] += 1.0
                     sc.ms[6, js] += f
-                ax, ay, az, bx, by, bz = child_dirs(nx, 0.0, nz, splits, pi, True)
+                ax, ay, az, bx, by, bz = child_dirs(nx, ny, nz, splits, pi, planar)
                 w1, w2 = splits[W1, pi], splits[W2, pi]
                 pi += 1
                 f2 = f * w2
                 if f2 >= fc:
                     stack[ns, SX], stack[ns, SZ], stack[ns, SNX], stack[ns, SNZ], stack[ns, SF] = x, z, bx, bz, f2
+                    stack[ns, SY], stack[ns, SNY] = y, by
                     ns += 1
                 else:
-                    _drop(sc.dropped, f2, bx, bz)
-                nx, nz, f = ax, az, f * w1
+                    _drop(sc.dropped, f2, bx, by, bz, last)
+                nx, ny, nz, f = ax, ay, az, f * w1
             else:
                 if slabs:   # this arrival stands for 1/(1 + k) of a merging defect
                     share = 1.0 / (k + 1)
@@ -386,33 +418,41 @@ def _walk(rng, st, stack, splits, mu, en_mu, partners, start, g, sc):  # pragma:
                     sc.incoming[min(k + 1, MAX_INCOMING) - 2] += share
                 if rng.random() * (k + 1) >= 1.0:
                     sc.exchange[0] += f * nx    # handed on to the defect's carrier
-                    sc.exchange[1] += f * nz
+                    sc.exchange[last] += f * nz
+                    if not planar:
+                        sc.exchange[1] += f * ny
                     break
-                rx, rz, tot = f * nx, f * nz, f
+                rx, ry, rz, tot = f * nx, f * ny, f * nz, f
                 p0, npart = start[cell], start[cell + 1] - start[cell]
                 for _ in range(k):
                     if npart > 0:
                         j = p0 + _pick(rng, npart)
-                        px, pz = partners[j, 0], partners[j, 1]
+                        px, pz, py = partners[j, 0], partners[j, 1], partners[j, 2]
                     else:   # no population measured yet: a copy of the arriving chain
-                        px, pz = f * nx, f * nz
+                        px, py, pz = f * nx, f * ny, f * nz
                     rx += px
                     rz += pz
-                    tot += math.hypot(px, pz)
-                    sc.exchange[2] += px
-                    sc.exchange[3] += pz
-                f = math.hypot(rx, rz)
+                    sc.exchange[last + 1] += px
+                    sc.exchange[2 * last + 1] += pz
+                    if planar:
+                        tot += math.hypot(px, pz)
+                    else:
+                        ry += py
+                        tot += math.sqrt(px * px + py * py + pz * pz)
+                        sc.exchange[4] += py
+                f = math.hypot(rx, rz) if planar else math.sqrt(rx * rx + ry * ry + rz * rz)
                 if slabs:   # the carrier books its defect: what arrived, what leaves
                     sc.ms[4, js] += tot
                     sc.ms[5, js] += f
                 if f <= 0.0:
                     break
-                nx, nz = rx / f, rz / f
+                nx, ny, nz = rx / f, ry / f, rz / f
             if f < fc:
-                _drop(sc.dropped, f, nx, nz)
+                _drop(sc.dropped, f, nx, ny, nz, last)
                 break
         if need:
             stack[ns, SX], stack[ns, SZ], stack[ns, SNX], stack[ns, SNZ], stack[ns, SF] = x, z, nx, nz, f
+            stack[ns, SY], stack[ns, SNY] = y, ny
             ns += 1
             status = NEED
             break
@@ -457,12 +497,15 @@ def _pick(rng, n):  # pragma: no cover - compiled
 
 
 @kernel(inline="always")
-def _drop(dropped, f, nx, nz):  # pragma: no cover - compiled
-    """Book a chain dropped by the cutoff: its force vector, one chain, its |f|."""
+def _drop(dropped, f, nx, ny, nz, last):  # pragma: no cover - compiled
+    """Book a chain dropped by the cutoff: its force vector, one chain, its |f| (``last``:
+    the index of z, 1 in 2-D, 2 in 3-D)."""
     dropped[0] += f * nx
-    dropped[1] += f * nz
-    dropped[2] += 1.0
-    dropped[3] += f
+    if last == 2:
+        dropped[1] += f * ny
+    dropped[last] += f * nz
+    dropped[last + 1] += 1.0
+    dropped[last + 2] += f
 
 
 @kernel

@@ -290,8 +290,9 @@ def validate(s: Scene) -> None:
                 _fail(key, value, f"only for a frozen medium (this one is {m.kind}: leave it at {default!r})")
     if t.order_check and m.kind != "frozen":
         _fail("tallies.order_check", True, "only for a frozen medium")
-    if t.merging_stats and g.dim == 3:
-        _fail("tallies.merging_stats", True, "false in 3-D (its statistics are those of the 2-D network)")
+    if t.merging_stats and g.dim == 3 and m.kind == "frozen":
+        _fail("tallies.merging_stats", True, "false for a 3-D frozen medium (its statistics are those of the 2-D "
+              "network; the 3-D mean field keeps them)")
     if t.merging_stats and m.kind == "annealed":
         _fail("tallies.merging_stats", True, "only for a frozen or mean-field medium (the annealed one does not merge)")
     if t.network and m.kind != "frozen":
@@ -321,8 +322,15 @@ def _check_mean_field(s: Scene) -> None:
                 _fail(f"medium.{name}", value,
                       f"only for a mean-field medium (this one is {m.kind}: leave it at {default!r})")
         return
-    if s.geometry.dim != 2:
-        _fail("geometry.dim", s.geometry.dim, "2 for a mean-field medium (its 3-D version is not implemented)")
+    if s.geometry.dim == 3:
+        # the 3-D field is one column of cells in depth: a laterally uniform layer only
+        if s.geometry.sides != "periodic" or s.source.kind != "uniform":
+            _fail("geometry.dim", 3, "2 for a mean-field medium unless the layer is laterally uniform (in 3-D: "
+                  f"geometry.sides = 'periodic' and source.kind = 'uniform'; this one has {s.geometry.sides!r} "
+                  f"and {s.source.kind!r})")
+        if m.mf_cells[0] not in (0, 1):
+            _fail("medium.mf_cells", list(m.mf_cells), "[0 or 1, nz] in 3-D (the laterally uniform layer's field "
+                  "is one column)")
     if e.small_forces == "roulette":
         _fail("effects.small_forces", "roulette", "'cutoff' or 'none' for a mean-field medium (merging needs "
               "the chains' true forces)")

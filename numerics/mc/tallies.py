@@ -465,7 +465,7 @@ def summarize(result: dict, samples: int, seconds: float, uniform_load: bool = F
         # consistent with the population they carry), "no" beyond 3 standard errors,
         # "undecided" when the error is too large to tell
         if samples > 1:
-            z, ze = out["exchange_mean"][1], out["exchange_mean_error"][1]
+            z, ze = out["exchange_mean"][-1], out["exchange_mean_error"][-1]   # z, the last component
             out["field_self_consistent"] = ("no" if abs(z) > 3 * ze else
                                             "yes" if 3 * ze <= EXCHANGE_KNOWN else "undecided")
     if "bottom_integral" in d:

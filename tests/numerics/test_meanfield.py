@@ -122,8 +122,30 @@ def test_deep_population_reaches_the_derived_fixed_point():
     assert abs(rows.mean() - float(merging.fixed_point())) < 3 * se + 1e-12, (rows, se)
 
 
+def test_3d_layer_reaches_the_same_fixed_point_with_a_closed_ledger():
+    # mu* = 1 whatever the dimension (theory.merging: the root of g(mu) = mu does not
+    # involve D); a 3-D laterally uniform layer of 10.5 mean free paths (spheres of radius 1,
+    # lambda = 1/(pi a^2 rho) = 11.4), cutoff 1e-9: the deep rows' mean within 3 standard
+    # errors of their measured scatter, and the 3-component ledger closed by the exchange
+    sc = _layer(geometry__dim=3, geometry__width=40.0, geometry__height=120.0, medium__mf_samples=64,
+                effects__cutoff=1e-9)
+    r = run(sc, 128, seed=7)
+    rows = r.data["mf_mu"].ravel()
+    assert rows.size == round(120.0 / sc.mean_free_path) and r.data["mf_mu"].shape[1] == 1   # one column
+    deep = rows[int(0.4 * rows.size):-1]
+    se = deep.std(ddof=1) / math.sqrt(deep.size)
+    assert abs(deep.mean() - float(merging.fixed_point())) < 3 * se, (rows, se)
+    assert r.data["exchange"].shape[1] == 3 and r.summary()["ledger_residual"] < 1e-10
+    # the same numbers on 2 workers in other chunks (the field's parts on 2 threads)
+    r2 = run(sc, 128, seed=7, chunk=64, workers=2)
+    assert np.array_equal(r.data["mf_mu"], r2.data["mf_mu"])
+    assert np.array_equal(r.data["bottom_integral"], r2.data["bottom_integral"])
+
+
 @pytest.mark.parametrize("over, key", [
     ({"medium": {"kind": "mean-field"}, "geometry": {"dim": 3}}, "geometry.dim"),
+    ({"medium": {"kind": "mean-field", "mf_cells": [4, 0]}, "geometry": {"dim": 3, "sides": "periodic"},
+      "source": {"kind": "uniform"}}, "medium.mf_cells"),
     ({"medium": {"kind": "mean-field"}, "effects": {"small_forces": "roulette"}}, "effects.small_forces"),
     ({"medium": {"kind": "mean-field"}, "effects": {"branching": "sample"}}, "effects.branching"),
     ({"medium": {"kind": "mean-field", "mf_cells": [1]}}, "medium.mf_cells"),
