@@ -531,7 +531,7 @@ BOX_REFINED = {"angles": {"n_theta": 61}, "force bins": {"per_decade": 4}, "rows
 
 #: the 3-D layer of ``frozen_confined`` (its first full case, h = 200: 17.6 lambda) filled with
 #: the mean field: independent fields, their scatter the error (one field's samples miss the
-#: field's own sampling error, docs/physics.md section 9).  About 2 minutes a field here
+#: field's own sampling error, docs/physics.md section 9); with the frozen run 154 s on 2 cores
 FIELDS_3D, SAMPLES_3D, MF_SAMPLES_3D, SEED_3D = 4, 64, 64, 4800
 
 

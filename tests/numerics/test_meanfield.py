@@ -35,6 +35,30 @@ def test_without_merging_it_is_the_annealed_process():
     assert m.summary()["ledger_residual"] < 1e-10
 
 
+def test_3d_without_merging_it_is_the_annealed_process():
+    # the 3-D walk (spheres, the split plane at a uniform azimuth, periodic in x and y)
+    # with merging off is the annealed 3-D process; the mean field's uniform load is a
+    # lattice of chains sharing the force, the annealed one's a chain at a random point,
+    # the same mean per unit load for a linear process, if the cutoff is the same share of
+    # a chain's force (the lattice's (24/4)^2 = 36 chains carry 1/36 each): 4 combined
+    # standard errors
+    base = {"geometry": {"dim": 3, "width": 24.0, "height": 40.0, "sides": "periodic"},
+            "source": {"kind": "uniform", "spacing": 4.0}}
+    a = run(from_dict(base | {"medium": {"kind": "annealed"}, "effects": {
+        "merging": False, "small_forces": "cutoff", "cutoff": 1e-4}}), 8192, seed=1)
+    m = run(from_dict(base | {"medium": {"kind": "mean-field"}, "effects": {
+        "merging": False, "small_forces": "cutoff", "cutoff": 1e-4 / 36}}), 256, seed=2)
+    for wall in ("bottom", "top"):
+        ea, em = a.wall_force(wall), m.wall_force(wall)
+        assert ea.mean.size == 3
+        err = np.hypot(ea.error, em.error)
+        assert np.all(np.abs(ea.mean - em.mean) < 4 * err + 1e-12), (wall, ea, em)
+    # the test resolves what a wrong walk would change: the cutoff 1e-4 on the lattice (36
+    # times the share) takes 2 % off the bottom's force, 80 of these errors
+    assert np.hypot(a.wall_force("bottom").error[2], m.wall_force("bottom").error[2]) < 1e-3
+    assert m.summary()["ledger_residual"] < 1e-10
+
+
 def test_same_seed_same_numbers_whatever_the_chunks():
     # workers=2 also builds the field's measurements on 2 threads (their parts in order)
     sc = _layer(medium__mf_samples=16, geometry__height=100.0)
