@@ -52,16 +52,22 @@ def mean_field_scene(cutoff: float, mf_samples: int, damped: bool = False):
     at a tiny cutoff; docs/physics.md section 9)."""
     # the frozen layer's own work cap was lowered for its unsettled samples; the mean field's
     # samples never reach a cap, so its scene keeps the default and its runs are unchanged
-    sc = fc_check.scene(LAW, THETA, H, max_events=fc_check.DEFAULT_CAP).to_dict()
-    sc.pop("name")
-    sc["medium"].update({"kind": "mean-field", "mf_samples": mf_samples})
+    sc = _as_mean_field(fc_check.scene(LAW, THETA, H, max_events=fc_check.DEFAULT_CAP), mf_samples)
     if damped:
         sc["medium"].update(DAMPED)
     sc["effects"].update({"cutoff": cutoff})
+    return from_dict(sc, "confined-mean-field")
+
+
+def _as_mean_field(frozen_scene, mf_samples: int) -> dict:
+    """A frozen scene's dict with the mean-field medium instead (the frozen-only keys dropped)."""
+    sc = frozen_scene.to_dict()
+    sc.pop("name")
+    sc["medium"].update({"kind": "mean-field", "mf_samples": mf_samples})
     for key in ("order", "start_in_disc", "retries"):
         sc["effects"].pop(key)
     sc["medium"].pop("discs")
-    return from_dict(sc, "confined-mean-field")
+    return sc
 
 
 def _per_sample(d: dict, key: str, sl=DEEP) -> np.ndarray:
@@ -538,12 +544,7 @@ FIELDS_3D, SAMPLES_3D, MF_SAMPLES_3D, SEED_3D = 4, 64, 64, 4800
 def mean_field_scene3d(h: float):
     """The 3-D layer of ``frozen_confined`` (spheres, periodic in x and y, the same load,
     law and cutoff) filled with the mean-field medium, its merging statistics on."""
-    sc = fc_check.scene3d(LAW, THETA, h).to_dict()
-    sc.pop("name")
-    sc["medium"].update({"kind": "mean-field", "mf_samples": MF_SAMPLES_3D})
-    for key in ("order", "start_in_disc", "retries"):
-        sc["effects"].pop(key)
-    sc["medium"].pop("discs")
+    sc = _as_mean_field(fc_check.scene3d(LAW, THETA, h), MF_SAMPLES_3D)
     sc["tallies"]["merging_stats"] = True
     return from_dict(sc, "confined-mean-field-3d")
 
