@@ -363,16 +363,10 @@ def _walk(rng, st, stack, splits, mu, en_mu, partners, start, g, sc, dim_tag):  
                 nf += 1
             if slabs:
                 _crossings(sc, z, ze, nx, nz, f, h, slabs)
-            if periodic:   # % calls a helper: only for a flight that crosses a side
-                u = xe + w
-                if u < 0.0 or u >= 2 * w:
-                    u = u % (2 * w)
-                xe = u - w
+            if periodic:
+                xe = _wrap(xe, w)
                 if not planar:
-                    u = ye + w
-                    if u < 0.0 or u >= 2 * w:
-                        u = u % (2 * w)
-                    ye = u - w
+                    ye = _wrap(ye, w)
             if not inside:
                 score_exit(sc.walls, sc.row, wall, xe, ye, nx, ny, nz, f, w, planar)
                 if wall == 1 and slabs:
@@ -494,6 +488,16 @@ def _pick(rng, n):  # pragma: no cover - compiled
     if n - 1 >= 0xFFFFFFFF:
         return rng.integers(0, n)
     return np.int64(buffered_bounded_lemire_uint32(rng.bit_generator, np.uint32(n - 1)))
+
+
+@kernel(inline="always")
+def _wrap(v, w):  # pragma: no cover - compiled
+    """v brought back into [-w, w) across a periodic side; % calls a helper, so only for
+    a flight that crosses one."""
+    u = v + w
+    if u < 0.0 or u >= 2 * w:
+        u = u % (2 * w)
+    return u - w
 
 
 @kernel(inline="always")
