@@ -337,14 +337,21 @@ def _transport_mean_field(scene, args) -> int:
         return _transport_mean_field_box(scene, args)
     if args.cells is not None:
         raise UsageError("--cells is for the linear solver; the mean-field solver's depth cells are lambda/4 "
-                         "(--angles sets its number of angles, an odd integer >= 9)")
+                         "(--angles sets its number of angles: in 2-D an odd integer >= 9, in 3-D the polar "
+                         "nodes, an integer in [5, 97])")
     ext = None
     try:
-        grid = MergeGrid(n_theta=args.angles) if args.angles is not None else MergeGrid()
-        if getattr(args, "extrapolate", False):
-            res, ext = solve_scene_extrapolated(scene, grid)
+        if scene.geometry.dim == 3:   # polar nodes of a layer symmetric about the vertical
+            from chainsplit.numerics.transport.merging3d import SphereGrid, solve_scene_3d, solve_scene_3d_extrapolated
+            grid = SphereGrid(n_polar=args.angles) if args.angles is not None else SphereGrid()
+            solve, solve_ext = solve_scene_3d, solve_scene_3d_extrapolated
         else:
-            res = solve_scene(scene, grid)
+            grid = MergeGrid(n_theta=args.angles) if args.angles is not None else MergeGrid()
+            solve, solve_ext = solve_scene, solve_scene_extrapolated
+        if getattr(args, "extrapolate", False):
+            res, ext = solve_ext(scene, grid)
+        else:
+            res = solve(scene, grid)
     except ValueError as e:
         raise UsageError(str(e)) from None
     rec = res.summary()
@@ -556,11 +563,12 @@ def build_parser() -> argparse.ArgumentParser:
             t.add_argument("--vary", required=True, metavar="SECTION.KEY", help="the key to vary, e.g. geometry.height")
         t.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                        help="override a scene value (repeatable)")
-        t.add_argument("--angles", type=int, default=None, help="directions (2-D) or Gauss points in mu (3-D)")
+        t.add_argument("--angles", type=int, default=None, help="directions (2-D) or Gauss points in mu (3-D); mean-field "
+                       "3-D layers: polar nodes")
         t.add_argument("--cells", type=int, default=None, help="depth cells per mean free path (default 40)")
         t.add_argument("--extrapolate", action="store_true",
                        help="2-D slabs: solve with N and 2N angles and extrapolate to N -> infinity; mean-field "
-                            "layers: N, 2N - 1 and 4N - 3 angles, the order measured")
+                            "layers: N, 2N - 1 and 4N - 3 angles (3-D: polar nodes), the order measured")
         t.add_argument("--json", action="store_true", help="print one JSON object")
         t.set_defaults(func=func)
 

@@ -29,7 +29,7 @@ _ROOT = Path(__file__).resolve().parent
 #: every file (relative to the numerics package) that defines compiled kernels
 FAMILY = ("sampling.py", "mc/geometry.py", "mc/tallies.py", "mc/annealed.py", "mc/defects.py",
           "mc/frozen.py", "mc/meanfield.py", "transport/slab.py", "transport/box.py",
-          "transport/merging.py", "transport/merging_box.py")
+          "transport/merging.py", "transport/merging_box.py", "transport/merging3d.py")
 
 
 def family_stamp(root: Path = _ROOT, family: tuple[str, ...] = FAMILY) -> str:

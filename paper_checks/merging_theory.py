@@ -15,8 +15,7 @@ and 1 - 2/e merges, with (e - 1)/(e - 2) chains at a merge.  Two things are chec
   on independent fields) and the deterministic solver (``numerics.transport.merging``);
 * the kind of large-scale response (elastic-like, hyperbolic or diffusive) the mean field's
   point load shows, from its width exponent and its shape against depth (measured, not derived);
-* in the full run, the 3-D confined layer: the mean field's sigma_xx/sigma_zz against the 3-D
-  frozen network's in ``frozen_confined``'s depth windows (measured, over independent fields).
+* the 3-D layer is ``merging_3d``'s.
 """
 from __future__ import annotations
 
@@ -212,7 +211,7 @@ def run(ctx: Context) -> list[Check]:
     _figure(ctx, fd, mf.data, exact.data, rho, lam, derived, n_frozen, n_mf)
     for c in checks:
         c.figures = [ctx.out / "merging_theory.png"]
-    return checks + _widths(ctx, quick) + ([] if quick else _box(ctx) + _three_d(ctx))
+    return checks + _widths(ctx, quick) + ([] if quick else _box(ctx))
 
 
 #: the width of the response under a point load in Figure 5's box: the frozen network's
@@ -533,59 +532,6 @@ BOX_FINE_FIELDS, BOX_FINE_SAMPLES = 4, 2048
 #: of lambda/2), each measured on columns of one DSMC tally bin (their changes are the grid
 #: error beside the columns'): angles doubled, force bins doubled, rows halved
 BOX_REFINED = {"angles": {"n_theta": 61}, "force bins": {"per_decade": 4}, "rows": {"dz_over_lambda": 0.25}}
-
-
-#: the 3-D layer of ``frozen_confined`` (its first full case, h = 200: 17.6 lambda) filled with
-#: the mean field: independent fields, their scatter the error (one field's samples miss the
-#: field's own sampling error, docs/physics.md section 9); with the frozen run 154 s on 2 cores
-FIELDS_3D, SAMPLES_3D, MF_SAMPLES_3D, SEED_3D = 4, 64, 64, 4800
-
-
-def mean_field_scene3d(h: float):
-    """The 3-D layer of ``frozen_confined`` (spheres, periodic in x and y, the same load,
-    law and cutoff) filled with the mean-field medium, its merging statistics on."""
-    sc = _as_mean_field(fc_check.scene3d(LAW, THETA, h), MF_SAMPLES_3D)
-    sc["tallies"]["merging_stats"] = True
-    return from_dict(sc, "confined-mean-field-3d")
-
-
-def _three_d(ctx: Context) -> list[Check]:
-    """sigma_xx / sigma_zz of the 3-D confined layer in frozen_confined's depth windows:
-    the frozen network (that check's own run, shared) against the 3-D mean field."""
-    law, theta, h, n = fc_check.CASES_3D_FULL[0]
-    frozen = ctx.runs.run(fc_check.scene3d(law, theta, h), n, fc_check.SEED + 20, workers=2)
-    fw = fc_check.windows(fc_check.settled_rows(frozen))
-    runs = [ctx.runs.run(mean_field_scene3d(h), SAMPLES_3D, SEED_3D + i, workers=2) for i in range(FIELDS_3D)]
-    nz = runs[0].data["fields_sum"].shape[1]
-    z = (np.arange(nz) + 0.5) / nz
-    per = np.array([[r.data["fields_sum"][3, (z >= lo) & (z <= hi)].sum()
-                     / r.data["fields_sum"][5, (z >= lo) & (z <= hi)].sum() for lo, hi in fc_check.WINDOWS]
-                    for r in runs])   # (fields, windows): sigma_xx / sigma_zz of each field's samples
-    mm, me = per.mean(axis=0), per.std(axis=0, ddof=1) / math.sqrt(FIELDS_3D)
-    mus = np.array([r.data["mf_mu"].ravel() for r in runs])
-    deep = mus[:, int(0.4 * mus.shape[1]):-1].mean(axis=1)
-    merged = np.array([_fractions({k: v for k, v in r.data.items() if k.startswith("ms_")},
-                                  r.scene.medium.defect_density)["merge"][0] for r in runs])
-    diffs, verdicts = mm - fw[:, 0], []
-    for d, e1, e2 in zip(diffs, me, fw[:, 1]):
-        c = math.hypot(e1, e2)
-        verdicts.append(f"{d:+.4f} +- {c:.4f} ({'differ' if abs(d) > 3 * c else 'undecided'})")
-    where = ", ".join(f"{lo:g}-{hi:g} h" for lo, hi in fc_check.WINDOWS)
-    return [Check(
-        f"merging theory in 3-D: sigma_xx/sigma_zz of the confined layer (h = {h:g}), frozen against mean field",
-        "(the ratio of the 3-D frozen network, from the theory of its merging)", "", float(mm[1]), float(me[1]),
-        "MEASURED",
-        "measured: the mean field (this column: the middle window) against the frozen network in each depth "
-        "window; the two differ where the difference exceeds 3 combined errors, else undecided",
-        f"windows {where}: mean field {np.array2string(mm, precision=4)} +- {np.array2string(me, precision=4)} "
-        f"({FIELDS_3D} independent fields of {MF_SAMPLES_3D} samples a row measurement, {SAMPLES_3D} samples each; "
-        f"error: the fields' scatter / sqrt({FIELDS_3D})), frozen {np.array2string(fw[:, 0], precision=4)} +- "
-        f"{np.array2string(fw[:, 1], precision=4)} ({int((~frozen.data['unsettled'].astype(bool)).sum())} settled "
-        f"of {n} samples); mean field minus frozen: {'; '.join(verdicts)}. Mean field: deep mu per field "
-        f"{np.array2string(deep, precision=3)} (below 1 by the cutoff's chain losses, cutoff "
-        f"{runs[0].scene.effects.cutoff:g}), merging defects in the deep layer {merged.mean():.4f} +- "
-        f"{merged.std(ddof=1) / math.sqrt(merged.size):.4f} of all (derived at mu* = 1: "
-        f"{float(merging.fractions()[2]):.4f})")]
 
 
 def _box(ctx: Context) -> list[Check]:

@@ -6,14 +6,14 @@ import time
 from pathlib import Path
 
 from . import (bottom_integral, comparison_models, critical_size, fig3_network, fig4_response, fig5_width,
-               frozen_confined, limits_poisson, merging_theory, moments_sampling, nu_layer, order_independence,
-               radial_stress, response_models, theory_vs_mc, transport_reach)
+               frozen_confined, limits_poisson, merging_3d, merging_theory, moments_sampling, nu_layer,
+               order_independence, radial_stress, response_models, theory_vs_mc, transport_reach)
 from .common import STATUSES, count
 from .simulations import Context, Runs
 
 MODULES = [limits_poisson, moments_sampling, fig3_network, fig4_response, fig5_width, comparison_models,
            bottom_integral, order_independence, theory_vs_mc, response_models, radial_stress, nu_layer,
-           frozen_confined, merging_theory, transport_reach, critical_size]
+           frozen_confined, merging_theory, merging_3d, transport_reach, critical_size]
 
 
 def run_all(quick: bool, out: Path, progress=print) -> list:

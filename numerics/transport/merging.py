@@ -1,5 +1,6 @@
 """The mean-field kinetic equation with merging, solved deterministically in a laterally
-uniform slab (docs/physics.md §9): the deterministic reference of ``mc.meanfield``.
+uniform slab (docs/physics.md §9): the deterministic reference of ``mc.meanfield``.  The
+depth march (:func:`march`) is shared with the 3-D layer's solver, ``merging3d``.
 
 The unknown is the chain population by depth z, direction theta (to the vertical, down
 positive) and force f: on a log-polar grid of force vectors (``MergeGrid``; an odd number
@@ -45,7 +46,8 @@ import numpy as np
 from ..jit import kernel
 from ..richardson import extrapolate
 
-__all__ = ["KERNEL_DRAWS", "MergeGrid", "MergeSlab", "solve_merging_slab", "solve_scene", "solve_scene_extrapolated"]
+__all__ = ["KERNEL_DRAWS", "March", "MergeGrid", "MergeSlab", "march", "solve_merging_slab", "solve_scene",
+           "solve_scene_extrapolated"]
 
 KERNEL_DRAWS = 1 << 18
 KERNEL_SEED = 2024
@@ -193,23 +195,75 @@ def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: fl
     dth = 2 * math.pi / nth
     theta = -math.pi + (np.arange(nth) + 0.5) * dth
     j0, lf0, f = force_bins(grid, chain_force, cutoff)
-    nf = f.size
     nz = max(2, int(round(height / (grid.dz_over_lambda * lam))))
-    dz = height / nz
-    c = np.cos(theta)
-    ac = np.abs(c)
-    E = np.exp(-dz / (lam * ac))[:, None]
-    esc = lam * ac[:, None] * (1 - E) / dz
-    down = (c > 0)[:, None]
     kth, kf, kw = _split_kernel(law, theta_max, grid, dth)
     tab = _pair_table(nth, f, lf0, grid.per_decade)
-    fx = np.sin(theta)[:, None] * f[None, :]
-    fz = np.cos(theta)[:, None] * f[None, :]
     # the load: 1/spacing vertical chains per width (theta = 0 is the middle bin), each
     # with the force f[j0] = chain_force
-    phi_top = np.zeros((nth, nf))
+    phi_top = np.zeros((nth, f.size))
     phi_top[nth // 2, j0] = 1.0 / spacing
-    load = phi_top[nth // 2, j0] * f[j0]
+    m = march(np.cos(theta), f, phi_top, lambda a, mu: _births(a, mu, kth, kf, kw, f, tab, grid.per_decade),
+              height / nz, nz, lam, rho, tol, tol_force, max_passes)
+    return m.solution(np.sin(theta), np.cos(theta), t0)
+
+
+@dataclass
+class March:
+    """What :func:`march` leaves: per depth cell the arrivals (nz, angles, force bins) and
+    the births' (split defects, merge defects, dropped force) per width, the faces' fluxes
+    going down and up (nz + 1, ...), and the passes' record."""
+
+    z: np.ndarray
+    dz: float
+    f: np.ndarray
+    lam: float
+    rho: float
+    arrivals: np.ndarray
+    births: np.ndarray
+    down_faces: np.ndarray
+    up_faces: np.ndarray
+    forces: tuple
+    history: list
+    passes: int
+    change: float
+    dforce: float
+    converged: bool
+
+    def solution(self, ex: np.ndarray, ez: np.ndarray, t0: float) -> MergeSlab:
+        """The :class:`MergeSlab`, with sigma_aa = sum of n f <n_a^2> over the grid, n = lam A / dz
+        the chain length per unit volume; ``ex``, ``ez``: the rms n_x and n_z of each angle bin."""
+        dz = self.dz
+        n = self.lam * self.arrivals / dz
+        sxx = np.einsum("jtf,tf->j", n, (ex[:, None] * self.f[None, :]) * ex[:, None])
+        szz = np.einsum("jtf,tf->j", n, (ez[:, None] * self.f[None, :]) * ez[:, None])
+        total = self.arrivals.sum(axis=(1, 2))
+        split = self.births[:, 0] / (self.rho * dz)
+        merge = self.births[:, 1] / (self.rho * dz)
+        mid = (0.5 * (self.down_faces[:-1] + self.down_faces[1:]).sum(axis=(1, 2))
+               + 0.5 * (self.up_faces[:-1] + self.up_faces[1:]).sum(axis=(1, 2)))
+        bottom_f, top_f, dropped_f = self.forces   # the last pass's, per unit of the load
+        return MergeSlab(z=self.z, mu=total / (self.rho * dz), crossing=mid, sigma_xx=sxx, sigma_zz=szz,
+                         free=1 - split - merge, split=split, merge=merge, bottom_integral=bottom_f,
+                         top_force=top_f, dropped_force=dropped_f, passes=self.passes, change=self.change,
+                         seconds=time.perf_counter() - t0, history=tuple(self.history), converged=self.converged,
+                         force_error=float(self.dforce))
+
+
+def march(c: np.ndarray, f: np.ndarray, phi_top: np.ndarray, births, dz: float, nz: int, lam: float, rho: float,
+          tol: float, tol_force: float, max_passes: int) -> March:
+    """The passes of the depth march (the module's docstring), in 2-D or 3-D alike.
+
+    ``c``: cos theta of the angle bins; ``f``: the force bins; ``phi_top``: the load's chains
+    entering through the top face, per unit width (2-D) or area (3-D), by (angle, force bin);
+    ``births(a, mu)``: a cell's births from its arrivals, as :func:`_births` returns them."""
+    nth, nf = phi_top.shape
+    ac = np.abs(c)
+    with np.errstate(divide="ignore"):   # a horizontal bin (3-D) never leaves its cell: E = 0
+        E = np.exp(-dz / (lam * ac))[:, None]
+    esc = lam * ac[:, None] * (1 - E) / dz
+    down = (c > 0)[:, None]
+    fz = c[:, None] * f[None, :]
+    load = float(np.sum(phi_top * fz))
     lag_within = np.zeros((nz, nth, nf))
     lag_up = np.zeros((nz, nth, nf))
     mu = np.zeros(nz)
@@ -220,7 +274,7 @@ def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: fl
         within = np.zeros((nz, nth, nf))
         up_birth = np.zeros((nz, nth, nf))
         arrivals = np.zeros((nz, nth, nf))
-        births = np.zeros((nz, 3))   # split and merge defects per width, dropped force
+        born = np.zeros((nz, 3))   # split and merge defects per width, dropped force
         phi = phi_top.copy()
         new_mu = np.empty(nz)
         phi_faces = np.zeros((nz + 1, nth, nf))
@@ -232,11 +286,11 @@ def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: fl
             for _ in range(INNER):
                 a = phi * (1 - E) + lag_up[j] + own
                 m = a.sum() / (rho * dz)
-                b, sp_, mg, lost = _births(a, m, kth, kf, kw, f, tab, grid.per_decade)
+                b, sp_, mg, lost = births(a, m)
                 own = b * (1 - esc)
             arrivals[j] = a
             new_mu[j] = m
-            births[j, :3] = sp_, mg, lost
+            born[j, :3] = sp_, mg, lost
             phi = phi * E + np.where(down, b * esc, 0.0)
             within[j] = own
             up_birth[j] = np.where(down, 0.0, b * esc)
@@ -253,24 +307,13 @@ def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: fl
         lag_within, lag_up = within, up_arr
         change = float(np.max(np.abs(new_mu - mu)))
         mu = new_mu
-        forces = (float(np.sum(bottom * fz)) / load, float(np.sum(up * fz)) / load, float(births[:, 2].sum()) / load)
+        forces = (float(np.sum(bottom * fz)) / load, float(np.sum(up * fz)) / load, float(born[:, 2].sum()) / load)
         if len(history) >= 2:
             dforce = _remaining(history[-2][1:], history[-1][1:], forces)
         history.append((change,) + forces)
-    # per cell: mean chain length density n = lam A / dz, stresses sum n f n_a n_b
-    n = lam * arrivals / dz
-    sxx = np.einsum("jtf,tf->j", n, fx * np.sin(theta)[:, None])
-    szz = np.einsum("jtf,tf->j", n, fz * c[:, None])
-    total = arrivals.sum(axis=(1, 2))
-    split = births[:, 0] / (rho * dz)
-    merge = births[:, 1] / (rho * dz)
-    mid = 0.5 * (phi_faces[:-1] + phi_faces[1:]).sum(axis=(1, 2)) + 0.5 * (up_faces[:-1] + up_faces[1:]).sum(axis=(1, 2))
-    bottom_f, top_f, dropped_f = forces   # the last pass's, per unit of the load
-    return MergeSlab(z=(np.arange(nz) + 0.5) * dz, mu=total / (rho * dz), crossing=mid, sigma_xx=sxx, sigma_zz=szz,
-                     free=1 - split - merge, split=split, merge=merge, bottom_integral=bottom_f,
-                     top_force=top_f, dropped_force=dropped_f, passes=passes,
-                     change=change, seconds=time.perf_counter() - t0, history=tuple(history),
-                     converged=bool(change <= tol and dforce <= tol_force), force_error=float(dforce))
+    return March(z=(np.arange(nz) + 0.5) * dz, dz=dz, f=f, lam=lam, rho=rho, arrivals=arrivals, births=born,
+                 down_faces=phi_faces, up_faces=up_faces, forces=forces, history=history, passes=passes,
+                 change=change, dforce=dforce, converged=bool(change <= tol and dforce <= tol_force))
 
 
 def check_passes(positive: dict, max_passes) -> None:
@@ -361,8 +404,15 @@ def merge_births(a, mu, tab, prune: float = 1e-10):
     distribution); partner bins holding less than ``prune`` of the arrivals are left out.
     Returns (births, merge defects, force dropped below the cutoff)."""
     nth, nf = a.shape
+    return merge_series(a, mu, lambda c, idx, pw: _convolve(c, idx, pw, tab, nth, nf), prune)
+
+
+def merge_series(a, mu, convolve, prune: float = 1e-10):
+    """:func:`merge_births` on any grid: ``convolve(c, idx, pw)`` returns the distribution
+    (flat) of the sum of a chain from ``c`` and a partner from bins ``idx`` with weights
+    ``pw``, and the force it drops below the grid."""
     tot = a.sum()
-    out = np.zeros((nth, nf))
+    out = np.zeros(a.shape)
     pbar = a / tot
     idx = np.flatnonzero(pbar.ravel() > prune)
     pw = pbar.ravel()[idx]
@@ -375,9 +425,9 @@ def merge_births(a, mu, tab, prune: float = 1e-10):
         k += 1
         pk *= mu / k
         tail -= pk
-        conv, dl = _convolve(conv, idx, pw, tab, nth, nf)
+        conv, dl = convolve(conv, idx, pw)
         share = tot * pk / (k + 1)
-        out += share * conv.reshape(nth, nf)
+        out += share * conv.reshape(a.shape)
         lost += share * dl
         merge_defects += share
         conv /= max(conv.sum(), 1e-300)
@@ -514,6 +564,6 @@ def solve_scene(scene, grid: MergeGrid = MergeGrid()) -> MergeSlab:
     if g.sides != "periodic" or src.kind != "uniform" or g.dim != 2:
         raise ValueError("the mean-field solver handles the laterally uniform layer only: geometry.sides = "
                          f"'periodic', source.kind = 'uniform', geometry.dim = 2 (got {g.sides!r}, {src.kind!r}, {g.dim}); "
-                         "2-D boxes: merging_box.solve_scene_box")
+                         "2-D boxes: merging_box.solve_scene_box; 3-D layers: merging3d.solve_scene_3d")
     return solve_merging_slab(scene.law, scene.theta_max, g.height, scene.mean_free_path, scene.medium.defect_density,
                               src.spacing, src.force * src.spacing / g.width, scene.effects.cutoff, grid)

@@ -71,6 +71,20 @@ def test_transport_of_a_mean_field_layer(capsys):
     assert set(ext["stress_ratio_mid"]) == {"value", "error", "order"}
 
 
+def test_transport_of_a_3d_mean_field_layer(capsys):
+    # geometry.dim = 3 goes to the polar-node solver (numerics.transport.merging3d); --angles
+    # sets its nodes, --extrapolate refines them twice
+    base = ["transport", "confined-mean-field", "--set", "geometry.dim=3", "--set", "geometry.width=100",
+            "--set", "geometry.height=30"]
+    assert main(base + ["--angles", "5", "--extrapolate", "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["converged"] and rec["top_force_z"] <= 0.0
+    assert rec["bottom_integral"] + rec["top_force_z"] + rec["dropped_force"] == pytest.approx(1.0, abs=0.02)
+    assert [g["angles"] for g in rec["extrapolated"]["grids"]] == [5, 9, 17]
+    assert main(base + ["--angles", "4"]) == 2
+    assert "n_polar = 4" in capsys.readouterr().err
+
+
 def test_mean_field_extrapolation_in_the_angles_is_closer_than_its_finest_grid():
     # the extrapolation from 9, 17 and 33 angles against a direct solution on 129 angles
     # (whose own angular error is about 1/16 of the 33-angle one at the order measured,

@@ -1,0 +1,126 @@
+"""The deterministic mean-field solver of the 3-D laterally uniform layer (merging3d)."""
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from chainsplit.numerics.laws import get_law
+from chainsplit.numerics.mc.scene import from_dict
+from chainsplit.numerics.transport import transport
+from chainsplit.numerics.transport.merging3d import (SphereGrid, _convolve, pair_table, solve_merging_layer,
+                                                     solve_scene_3d)
+
+LAW = get_law("independent-angles")
+
+
+def _layer(h: float, kind: str = "annealed", merging: bool = False, cutoff: float = 0.0):
+    return from_dict({"geometry": {"dim": 3, "width": 100.0, "height": h, "sides": "periodic"},
+                      "source": {"kind": "uniform", "spacing": 4.0}, "medium": {"kind": kind, "defect_density": 0.028},
+                      "splitting": {"law": "independent-angles", "theta_max": "30deg"},
+                      "effects": {"merging": merging, "small_forces": "cutoff" if cutoff else "none", "cutoff": cutoff},
+                      "tallies": {"fields": True, "field_cells": [1, 10], "bottom_bins": 10}}, "layer3d")
+
+
+def test_without_merging_it_is_the_linear_equation():
+    # every arrival split: the linear Boltzmann equation of the annealed medium, whose exact
+    # solution is the discrete-ordinates slab (32 Gauss points, linear discontinuous in
+    # depth: its own error is far below this one's).  The polar nodes are the grid's main
+    # error and converge at second order (measured on 17, 33, 65 nodes: changes in the
+    # deepest window's ratio -0.0186, -0.0047), so 17 and 33 nodes extrapolated at order 2
+    # must remove nine tenths of the 17-node error in the stress ratio of each fifth of the
+    # depth and in the bottom integral (measured: they remove 95-99 % of it)
+    sc = _layer(40.0)
+    exact = transport(sc, angles=32)
+    lam = sc.mean_free_path
+    nz = int(round(40.0 / (0.25 * lam)))
+    edges = 40.0 / nz * np.round(np.linspace(0, nz, 6))   # on the solver's cell faces
+    want = exact.slab_average("sigma_xx", edges) / exact.slab_average("sigma_zz", edges)
+    want_bottom = exact.wall_forces["bottom"][-1] / sc.source.force
+    got = []
+    for n in (17, 33):
+        s = solve_merging_layer(LAW, sc.theta_max, 40.0, lam, 0.028, 4.0, 1 / 625, 1e-12,
+                                SphereGrid(n, f_max=0.01), merging=False)
+        assert s.merge.max() == 0.0 and s.split.min() > 0.0
+        ratio = [s.sigma_xx[(s.z > a) & (s.z < b)].sum() / s.sigma_zz[(s.z > a) & (s.z < b)].sum()
+                 for a, b in zip(edges[:-1], edges[1:])]
+        got.append(np.array(ratio + [s.bottom_integral]))
+    want = np.append(want, want_bottom)
+    ext = got[1] + (got[1] - got[0]) / 3
+    assert np.all(np.abs(ext - want) < 0.1 * np.abs(got[0] - want)), (got, ext, want)
+
+
+def _resultant(t1, t2, ratio, phi):
+    """Polar angle and length of f_1 + f_2, |f_2| = 1 at polar angle t2 and azimuth 0, |f_1| =
+    ``ratio`` at polar angle t1 and azimuth ``phi``."""
+    v = (ratio * np.array([math.sin(t1) * math.cos(phi), math.sin(t1) * math.sin(phi), math.cos(t1)])
+         + np.array([math.sin(t2), 0.0, math.cos(t2)]))
+    r = float(np.linalg.norm(v))
+    return math.acos(max(-1.0, min(1.0, v[2] / r))), r
+
+
+@pytest.mark.parametrize("p1,p2,d", [(0, 0, 0), (1, 7, -2), (4, 4, 3), (6, 2, 0), (3, 8, 5)])
+def test_pair_table_keeps_the_mean_force_and_polar_angle_of_the_sum(p1, p2, d):
+    # a carrier in one bin, a partner in another: the table's output force (the bins'
+    # centres, weighted, with the force dropped below the grid) is the resultant's mean
+    # length over a uniform azimuth, its mean node the mean polar angle over the node
+    # spacing (both shares are exact in the mean; the azimuth's midpoint rule is spectrally
+    # accurate for these smooth resultants), against quadrature of the resultant written
+    # out here
+    g = SphereGrid(9, n_azimuth=64, per_decade=3)
+    nf, jf = 12, 5
+    th = g.theta()
+    table = pair_table(g, nf)
+    f = 10.0 ** ((np.arange(nf) + 0.5) / g.per_decade)
+    c = np.zeros(g.n_polar * nf)
+    c[p1 * nf + jf + d] = 1.0
+    idx = np.array([p2 * nf + jf])
+    fbin = 10.0 ** ((-0.5 - np.arange(40)) / g.per_decade)
+    out, lost = _convolve(c, idx, np.array([1.0]), *table, fbin, g.n_polar, nf)
+    out = out.reshape(g.n_polar, nf)
+    ratio = f[jf + d] / f[jf]
+    r_mean = quad(lambda p: _resultant(th[p1], th[p2], ratio, p)[1], 0, math.pi, epsabs=1e-13)[0] / math.pi
+    t_mean = quad(lambda p: _resultant(th[p1], th[p2], ratio, p)[0], 0, math.pi, epsabs=1e-13)[0] / math.pi
+    # (6, 2, 0): antiparallel and equal at one azimuth, where the sum falls below the grid;
+    # there |sum| has a kink in the azimuth and the midpoint rule is second order only
+    # (measured 2.5e-5 on 64 points)
+    kink = (p1, p2, d) == (6, 2, 0)
+    assert (out * f).sum() + lost == pytest.approx(f[jf] * r_mean, rel=1e-4 if kink else 1e-6)
+    assert (lost > 0) == kink
+    if lost == 0:
+        assert out.sum() == pytest.approx(1.0, abs=1e-12)
+        assert (out.sum(axis=1) * th).sum() / (th[1] - th[0]) == pytest.approx(t_mean / (th[1] - th[0]), abs=1e-6)
+
+
+def test_convolution_is_the_same_on_any_number_of_threads():
+    import numba
+    g = SphereGrid(9, per_decade=2)
+    nf = 8
+    table = pair_table(g, nf)
+    rng = np.random.default_rng(3)
+    c = rng.random(g.n_polar * nf) ** 4
+    idx = np.sort(rng.choice(c.size, 30, replace=False))
+    pw = rng.random(idx.size)
+    fbin = 10.0 ** ((-0.5 - np.arange(40)) / g.per_decade)
+    got = _convolve(c, idx, pw, *table, fbin, g.n_polar, nf)
+    assert got[1] > 0   # sums below the grid occur
+    n0 = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = _convolve(c, idx, pw, *table, fbin, g.n_polar, nf)
+    finally:
+        numba.set_num_threads(n0)
+    assert np.array_equal(one[0], got[0]) and one[1] == got[1]
+
+
+def test_bad_grids_and_scenes_are_refused_by_name():
+    with pytest.raises(ValueError, match="n_polar"):
+        SphereGrid(4)
+    with pytest.raises(ValueError, match="n_azimuth"):
+        SphereGrid(9, n_azimuth=1)
+    with pytest.raises(ValueError, match="geometry.dim = 3"):
+        solve_scene_3d(from_dict({"geometry": {"width": 100.0, "height": 50.0, "sides": "periodic"},
+                                  "source": {"kind": "uniform", "spacing": 4.0}, "medium": {"kind": "mean-field"},
+                                  "effects": {"merging": True, "small_forces": "cutoff", "cutoff": 1e-5}}, "x"))
+    with pytest.raises(ValueError, match="cutoff"):
+        solve_merging_layer(LAW, 0.5, 50.0, 11.4, 0.028, 4.0, 1e-3, 1e-2)
