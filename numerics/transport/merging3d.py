@@ -110,16 +110,15 @@ def split_kernel(law, theta_max: float, grid: SphereGrid) -> tuple[np.ndarray, i
     kx, kz = kids[..., 0].ravel(), kids[..., 2].ravel()
     u = np.log10(w.ravel()) * grid.per_decade
     dth = math.pi / (n - 1)
-    blocks = []
-    for tp in grid.theta():
-        # turned about y by the parent's polar angle (the draws' azimuths are uniform)
-        cz = np.clip(kz * math.cos(tp) - kx * math.sin(tp), -1.0, 1.0)
-        blocks.append([(th, ff) for th, ff in _share(np.arccos(cz) / dth, u, n, grid.per_decade)])
-    off = min(int(ff[0].min()) for b in blocks for _, ff in b)
-    span = max(int(ff[0].max()) for b in blocks for _, ff in b) - off + 1
+    lo = np.floor(u)
+    off = int(lo.min())   # the force shifts do not depend on the parent: lo and lo + 1
+    span = int(lo.max()) - off + 2
     K = np.zeros((n, n, span))
-    for p, b in enumerate(blocks):
-        for (ith, qt), (jf, pf) in b:
+    for p, tp in enumerate(grid.theta()):
+        # turned about y by the parent's polar angle (the draws' azimuths are uniform); one
+        # parent at a time, so that memory is one parent's draws
+        cz = np.clip(kz * math.cos(tp) - kx * math.sin(tp), -1.0, 1.0)
+        for (ith, qt), (jf, pf) in _share(np.arccos(cz) / dth, u, n, grid.per_decade):
             K[p] += np.bincount(ith * span + (jf - off), weights=qt * pf, minlength=n * span).reshape(n, span)
     return K / w.shape[0], off
 
@@ -159,37 +158,37 @@ def pair_table(grid: SphereGrid, nf: int) -> tuple[np.ndarray, np.ndarray, np.nd
     c, s = np.cos(th), np.sin(th)
     cphi = np.cos((np.arange(m) + 0.5) * math.pi / m)
     ratio = 10.0 ** (np.arange(-(nf - 1), nf) / pd)          # f_1 / f_2 by bin difference
+    nd = 2 * nf - 1
     rows, nodes, shifts, weights = [], [], [], []
-    for p1 in range(n):   # one polar node at a time: memory n * (2 nf - 1) * m
+    for p1 in range(n):   # one polar node at a time (its rows are its own): memory n * nd * m
         r1 = ratio[None, :, None]
         # f_2 = 1 along (s_2, 0, c_2); f_1 at azimuth phi: (r1 s_1 cos phi, r1 s_1 sin phi, r1 c_1)
         x = r1 * s[p1] * cphi[None, None, :] + s[:, None, None]
         y2 = (r1 * s[p1]) ** 2 * (1 - cphi[None, None, :] ** 2)
         z = r1 * c[p1] + c[:, None, None]
         r = np.sqrt(x * x + y2 + z * z)
-        shape = r.shape
         ok = r > 1e-12
         rs = np.where(ok, r, 1.0)
         t = np.arccos(np.clip(z / rs, -1.0, 1.0)) / dth
         u = np.log10(rs) * pd
-        row = (p1 * n + np.arange(n)[:, None, None]) * (2 * nf - 1) + np.arange(2 * nf - 1)[None, :, None]
-        row = np.broadcast_to(row, shape)[ok]
-        for (ith, qt), (jf, pf) in _share(t[ok], u[ok], n, pd):
-            rows.append(row)
-            nodes.append(ith)
-            shifts.append(jf)
-            weights.append(qt * pf / m)
+        row = np.broadcast_to((np.arange(n)[:, None, None] * nd + np.arange(nd)[None, :, None]), r.shape)[ok]
+        parts = list(_share(t[ok], u[ok], n, pd))
+        shift = np.concatenate([jf for _, (jf, _) in parts])
+        lo = int(shift.min())
+        span = int(shift.max()) - lo + 1
+        key = (np.concatenate([row] * len(parts)) * n + np.concatenate([ith for (ith, _), _ in parts])) * span \
+            + (shift - lo)
+        uniq, inv = np.unique(key, return_inverse=True)
+        w = np.bincount(inv, weights=np.concatenate([qt * pf / m for (_, qt), (_, pf) in parts]))
+        keep = w > 0
+        uniq, w = uniq[keep], w[keep]
+        rows.append(p1 * n * nd + uniq // (n * span))
+        nodes.append((uniq // span) % n)
+        shifts.append(uniq % span + lo)
+        weights.append(w)
     row, node, shift, wt = (np.concatenate(v) for v in (rows, nodes, shifts, weights))
-    lo = int(shift.min())
-    span = int(shift.max()) - lo + 1
-    key = (row * n + node) * span + (shift - lo)
-    uniq, inv = np.unique(key, return_inverse=True)
-    w = np.bincount(inv, weights=wt)
-    keep = w > 0
-    uniq, w = uniq[keep], w[keep]
-    rows_u = uniq // (n * span)
-    start = np.searchsorted(rows_u, np.arange(n * n * (2 * nf - 1) + 1))
-    return start, ((uniq // span) % n).astype(np.int64), (uniq % span + lo).astype(np.int64), w
+    start = np.searchsorted(row, np.arange(n * n * nd + 1))
+    return start, node.astype(np.int64), shift.astype(np.int64), wt
 
 
 @kernel(parallel=True)
