@@ -33,7 +33,9 @@ def run_all(quick: bool, out: Path, progress=print) -> list:
         for c in got:
             c.group = name
         checks.extend(got)
-        if progress:
+        if progress and not got:
+            progress(f"[check {name}] none in this mode (the full run has them)")
+        elif progress:
             progress(f"[check {name}] {sum(c.status == 'PASS' for c in got)}/{len(got)} PASS "
                      f"({times[name]:.1f} s)")
     write(checks, times, quick, out)
