@@ -528,13 +528,19 @@ def _convolve(c, idx, pw, tab, nth, nf):  # pragma: no cover - compiled
                         if jb >= nf:
                             jb = nf - 1
                         out[ia * nf + jb] += wa * (pf if b else 1.0 - pf)
-    # summed in block order by plain loops (under parallel=True numba would turn np.sum
-    # into a reduction whose order depends on the threads)
-    total = np.zeros(nth * nf)
+    return sum_blocks(outs, losts)
+
+
+@kernel(inline="always")
+def sum_blocks(outs, losts):  # pragma: no cover - compiled
+    """The blocks' distributions and dropped forces summed in block order, by plain loops
+    (under parallel=True numba would turn np.sum into a reduction whose order depends on
+    the threads): the result does not depend on the number of threads."""
+    total = np.zeros(outs.shape[1])
     lost = 0.0
-    for blk in range(BLOCKS):
+    for blk in range(outs.shape[0]):
         lost += losts[blk]
-        for k in range(nth * nf):
+        for k in range(outs.shape[1]):
             total[k] += outs[blk, k]
     return total, lost
 

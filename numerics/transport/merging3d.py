@@ -47,7 +47,7 @@ import numpy as np
 from ..jit import kernel
 from ..richardson import extrapolate
 from .merging import (BLOCKS, KERNEL_DRAWS, KERNEL_SEED, MergeSlab, check_passes, check_scene, force_bins, march,
-                      merge_series)
+                      merge_series, sum_blocks)
 
 __all__ = ["SphereGrid", "solve_merging_layer", "solve_scene_3d", "solve_scene_3d_extrapolated"]
 
@@ -222,13 +222,7 @@ def _convolve(c, idx, pw, start, node, shift, wt, fbin, n, nf):  # pragma: no co
                     if b >= nf:
                         b = nf - 1
                     out[node[e] * nf + b] += wgt * wt[e]
-    total = np.zeros(n * nf)
-    lost = 0.0
-    for blk in range(BLOCKS):
-        lost += losts[blk]
-        for k in range(n * nf):
-            total[k] += outs[blk, k]
-    return total, lost
+    return sum_blocks(outs, losts)
 
 
 def merge_births(a: np.ndarray, mu: float, table, fbin: np.ndarray, prune: float = 1e-10):
