@@ -14,11 +14,12 @@ from chainsplit.numerics.transport.merging3d import (SphereGrid, _convolve, pair
 LAW = get_law("independent-angles")
 
 
-def _layer(h: float, kind: str = "annealed", merging: bool = False, cutoff: float = 0.0):
+def _layer(h: float):
+    """The 3-D annealed layer (the linear equation) of frozen3d's medium and law."""
     return from_dict({"geometry": {"dim": 3, "width": 100.0, "height": h, "sides": "periodic"},
-                      "source": {"kind": "uniform", "spacing": 4.0}, "medium": {"kind": kind, "defect_density": 0.028},
+                      "source": {"kind": "uniform"}, "medium": {"kind": "annealed", "defect_density": 0.028},
                       "splitting": {"law": "independent-angles", "theta_max": "30deg"},
-                      "effects": {"merging": merging, "small_forces": "cutoff" if cutoff else "none", "cutoff": cutoff},
+                      "effects": {"merging": False, "small_forces": "none", "cutoff": 0.0},
                       "tallies": {"fields": True, "field_cells": [1, 10], "bottom_bins": 10}}, "layer3d")
 
 
