@@ -184,12 +184,7 @@ def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: fl
     force leaving from its limit (per unit of the load), below which the passes end;
     max_passes : int >= 1
     """
-    check_passes({"height": height, "lam": lam, "rho": rho, "spacing": spacing, "chain_force": chain_force,
-                  "tol": tol, "tol_force": tol_force}, max_passes)
-    if not 0 < cutoff < chain_force:
-        raise ValueError(f"cutoff = {cutoff!r} is not allowed: in (0, chain_force = {chain_force})")
-    if not chain_force < grid.f_max:
-        raise ValueError(f"chain_force = {chain_force!r} is not allowed: below the grid's f_max = {grid.f_max}")
+    check_layer(height, lam, rho, spacing, chain_force, cutoff, grid, tol, tol_force, max_passes)
     t0 = time.perf_counter()
     nth = grid.n_theta
     dth = 2 * math.pi / nth
@@ -314,6 +309,16 @@ def march(c: np.ndarray, f: np.ndarray, phi_top: np.ndarray, births, dz: float, 
     return March(z=(np.arange(nz) + 0.5) * dz, dz=dz, f=f, lam=lam, rho=rho, arrivals=arrivals, births=born,
                  down_faces=phi_faces, up_faces=up_faces, forces=forces, history=history, passes=passes,
                  change=change, dforce=dforce, converged=bool(change <= tol and dforce <= tol_force))
+
+
+def check_layer(height, lam, rho, spacing, chain_force, cutoff, grid, tol, tol_force, max_passes) -> None:
+    """Refuse, by name, a layer's inputs (2-D or 3-D) that :func:`solve_merging_slab` cannot take."""
+    check_passes({"height": height, "lam": lam, "rho": rho, "spacing": spacing, "chain_force": chain_force,
+                  "tol": tol, "tol_force": tol_force}, max_passes)
+    if not 0 < cutoff < chain_force:
+        raise ValueError(f"cutoff = {cutoff!r} is not allowed: in (0, chain_force = {chain_force})")
+    if not chain_force < grid.f_max:
+        raise ValueError(f"chain_force = {chain_force!r} is not allowed: below the grid's f_max = {grid.f_max}")
 
 
 def check_passes(positive: dict, max_passes) -> None:
@@ -554,11 +559,18 @@ def solve_scene_extrapolated(scene, grid: MergeGrid = MergeGrid()) -> tuple[Merg
     Returns the finest solution and {quantity: Extrapolation}; the three solutions' values
     and seconds are under ``"grids"``."""
     ns = (grid.n_theta, 2 * grid.n_theta - 1, 4 * grid.n_theta - 3)
-    sols = [solve_scene(scene, replace(grid, n_theta=n)) for n in ns]
+    return extrapolated([solve_scene(scene, replace(grid, n_theta=n)) for n in ns], ns, ns)
+
+
+def extrapolated(sols: list, angles, sizes) -> tuple[MergeSlab, dict]:
+    """The finest of three solutions on ``angles`` and {quantity: Extrapolation} of the
+    stress ratio in the middle fifth and the bottom integral, extrapolated on grid
+    ``sizes`` (proportional to one over the angular spacing); the three solutions' values
+    and seconds under ``"grids"``."""
     recs = [s.summary() for s in sols]
-    out = {key: extrapolate([r[key] for r in recs], ns) for key in ("stress_ratio_mid", "bottom_integral")}
+    out = {key: extrapolate([r[key] for r in recs], sizes) for key in ("stress_ratio_mid", "bottom_integral")}
     out["grids"] = [{"angles": n, "stress_ratio_mid": r["stress_ratio_mid"], "bottom_integral": r["bottom_integral"],
-                     "seconds": s.seconds} for n, r, s in zip(ns, recs, sols)]
+                     "seconds": s.seconds} for n, r, s in zip(angles, recs, sols)]
     return sols[-1], out
 
 

@@ -45,9 +45,8 @@ import numba
 import numpy as np
 
 from ..jit import kernel
-from ..richardson import extrapolate
-from .merging import (BLOCKS, KERNEL_DRAWS, KERNEL_SEED, MergeSlab, check_passes, check_scene, force_bins, march,
-                      merge_series, sum_blocks)
+from .merging import (BLOCKS, KERNEL_DRAWS, KERNEL_SEED, MergeSlab, check_layer, check_scene, extrapolated,
+                      force_bins, march, merge_series, sum_blocks)
 
 __all__ = ["SphereGrid", "solve_merging_layer", "solve_scene_3d", "solve_scene_3d_extrapolated"]
 
@@ -253,20 +252,16 @@ def solve_merging_layer(law, theta_max: float, height: float, lam: float, rho: f
     MergeSlab
         Per unit area; ``sigma_xx`` is sigma_yy too (the layer is symmetric about the vertical).
     """
-    check_passes({"height": height, "lam": lam, "rho": rho, "spacing": spacing, "chain_force": chain_force,
-                  "tol": tol, "tol_force": tol_force}, max_passes)
-    if not 0 < cutoff < chain_force:
-        raise ValueError(f"cutoff = {cutoff!r} is not allowed: in (0, chain_force = {chain_force})")
-    if not chain_force < grid.f_max:
-        raise ValueError(f"chain_force = {chain_force!r} is not allowed: below the grid's f_max = {grid.f_max}")
+    check_layer(height, lam, rho, spacing, chain_force, cutoff, grid, tol, tol_force, max_passes)
     t0 = time.perf_counter()
     j0, lf0, f = force_bins(grid, chain_force, cutoff)
     nf = f.size
     n = grid.n_polar
     K, off = split_kernel(law, theta_max, grid)
-    table = pair_table(grid, nf)
-    # the forces of the bins below the grid that a pair's share can reach (bin -1 - k)
-    fbin = 10 ** (lf0 + (-0.5 - np.arange(max(1, -int(table[2].min())))) / grid.per_decade)
+    if merging:   # the pair table is for merges only
+        table = pair_table(grid, nf)
+        # the forces of the bins below the grid that a pair's share can reach (bin -1 - k)
+        fbin = 10 ** (lf0 + (-0.5 - np.arange(max(1, -int(table[2].min())))) / grid.per_decade)
     phi_top = np.zeros((n, nf))
     phi_top[0, j0] = 1.0 / spacing ** 2   # chains per unit area, vertical (the first node)
     theta = grid.theta()
@@ -309,9 +304,4 @@ def solve_scene_3d_extrapolated(scene, grid: SphereGrid = SphereGrid()) -> tuple
     ns = (grid.n_polar, 2 * grid.n_polar - 1, 4 * grid.n_polar - 3)
     sols = [solve_scene_3d(scene, replace(grid, n_polar=k, n_azimuth=None if grid.n_azimuth is None
                                           else grid.n_azimuth * (k - 1) // (grid.n_polar - 1))) for k in ns]
-    recs = [s.summary() for s in sols]
-    out = {key: extrapolate([r[key] for r in recs], [k - 1 for k in ns])
-           for key in ("stress_ratio_mid", "bottom_integral")}
-    out["grids"] = [{"angles": k, "stress_ratio_mid": r["stress_ratio_mid"], "bottom_integral": r["bottom_integral"],
-                     "seconds": s.seconds} for k, r, s in zip(ns, recs, sols)]
-    return sols[-1], out
+    return extrapolated(sols, ns, [k - 1 for k in ns])
