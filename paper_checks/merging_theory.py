@@ -97,7 +97,9 @@ def _incoming(d: dict) -> float:
 def run(ctx: Context) -> list[Check]:
     quick = ctx.quick
     n_frozen = 24 if quick else 200          # frozen_confined's own run, shared
-    n_mf, mf_samples = (256, 128) if quick else (1024, 256)
+    # the quick run's fields from 64 samples a row measurement: half the time of 128 (5.3 s and
+    # 9.6 s against 2.6 s and 4.8 s for the two layers), deep mu 0.994 +- 0.006 against 0.997 +- 0.006
+    n_mf, mf_samples = (256, 64) if quick else (1024, 256)
     frozen = ctx.runs.run(fc_check.scene(LAW, THETA, H), n_frozen, fc_check.SEED, workers=2)
     keep = ~frozen.data["unsettled"].astype(bool)
     fd = {k: v[keep] for k, v in frozen.data.items() if k.startswith("ms_")}

@@ -35,9 +35,9 @@ from . import network_stats, tallies
 from .scene import Scene, from_dict
 from .store import RunStore
 
-__all__ = ["DEFAULT_CHUNK", "POOL_RESTARTS", "RunResult", "WorkerLost", "run"]
+__all__ = ["DEFAULT_CHUNK", "POOL_RESTARTS", "RunResult", "WorkerLost", "default_chunk", "run"]
 
-#: samples per chunk (the unit of work and of checkpoints), by medium
+#: samples per chunk (the unit of work and of checkpoints), by medium, at most
 DEFAULT_CHUNK = {"annealed": 16384, "frozen": 4, "mean-field": 256}
 #: how many times a broken process pool is replaced before the run gives up
 POOL_RESTARTS = 2
@@ -57,6 +57,18 @@ def engine(scene: Scene):
         return meanfield
     from . import frozen
     return frozen
+
+
+def default_chunk(kind: str, unit: int, samples: int, workers: int) -> int:
+    """Samples per chunk: ``DEFAULT_CHUNK[kind]``, or fewer (whole units) when a run has
+    fewer chunks than workers, so that every worker gets one (8192 annealed samples on 2
+    workers were one chunk of 16384, run by one of them).  The chunk changes how the work
+    is cut and saved, never the numbers (module docstring)."""
+    chunk = DEFAULT_CHUNK[kind]
+    if samples < workers * chunk:
+        units = math.ceil(samples / unit)
+        chunk = unit * max(1, math.ceil(units / workers))
+    return min(chunk, DEFAULT_CHUNK[kind])
 
 
 def _chunk_task(scene_dict: dict, entropy: int, index: int, n: int, chunk: int,
@@ -196,7 +208,8 @@ def run(scene: Scene, samples: int, seed: int | None = None, workers: int = 1,
     workers : int >= 1; processes when no ``executor`` is given
     out : folder for chunk files, ``results.npz`` and ``run.json`` (None: in memory)
     resume : reuse the chunk files already in ``out`` (must match scene and seed)
-    chunk : samples per chunk (a multiple of the unit of randomness); default by medium
+    chunk : samples per chunk (a multiple of the unit of randomness); default :func:`default_chunk`
+        (on resume: the stored run's)
     executor : any ``concurrent.futures.Executor`` (e.g. a dask client's executor)
     progress : show a tqdm progress bar on stderr
     """
@@ -211,15 +224,18 @@ def run(scene: Scene, samples: int, seed: int | None = None, workers: int = 1,
     if scene.kernel.kind != "law":
         raise ValueError(f"kernel.kind = {scene.kernel.kind!r} is for the transport solver only: the Monte Carlo "
                          "engines split chains with the law of [splitting]")
-    chunk = chunk or DEFAULT_CHUNK[scene.medium.kind]
     unit = engine(scene).UNIT
+    store = RunStore(out) if out else None
+    if chunk is None:
+        # a resumed run keeps the chunks it was saved with, whatever the workers now
+        chunk = (store.stored_chunk() if store and resume else None) or \
+            default_chunk(scene.medium.kind, unit, samples, workers)
     if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1 or chunk % unit:
         raise ValueError(f"chunk must be a positive multiple of {unit} (samples per random stream "
                          f"of a {scene.medium.kind} medium), got {chunk!r}")
     n_chunks = math.ceil(samples / chunk)
     sizes = [min(chunk, samples - i * chunk) for i in range(n_chunks)]
     sdict = scene.to_dict()
-    store = RunStore(out) if out else None
     done: dict[int, tuple[dict, float]] = {}
     if store:
         done = store.open({"scene": sdict, "seed": seed, "chunk": chunk, "version": __version__,

@@ -91,6 +91,16 @@ class RunStore:
         self._write_meta()
         return done
 
+    def stored_chunk(self) -> int | None:
+        """The chunk size of the run saved here, or None (no run, or unreadable metadata:
+        :meth:`open` reports that)."""
+        try:
+            old = json.loads((self.chunks / "meta.json").read_text())
+        except (OSError, ValueError, UnicodeDecodeError):
+            return None
+        chunk = old.get("chunk") if isinstance(old, dict) else None
+        return chunk if isinstance(chunk, int) and not isinstance(chunk, bool) else None
+
     def _read_meta(self, mfile: Path) -> dict:
         n = len(list(self.chunks.glob("chunk_*.npz")))
         try:

@@ -165,6 +165,22 @@ def test_same_seed_same_numbers_any_workers_and_chunks(tmp_path):
         run(s, 3000, seed=21, chunk=50)
 
 
+def test_a_run_smaller_than_its_chunk_is_shared_by_the_workers_and_resumes_as_saved(tmp_path):
+    # 8192 annealed samples (two streams of 4096) were one chunk of 16384, which one of two
+    # workers ran alone: the default chunk now gives each worker one; a resume keeps the
+    # chunk the run was saved with, whatever the workers now, and the numbers stay the same
+    s = annealed(effects={"branching": "sample"})
+    two = run(s, 8192, seed=31, workers=2, out=tmp_path / "r")
+    assert two.chunk == 4096 and len(list((tmp_path / "r" / "chunks").glob("chunk_*.npz"))) == 2
+    (tmp_path / "r" / "chunks" / "chunk_000001.npz").unlink()
+    again = run(s, 8192, seed=31, workers=1, out=tmp_path / "r", resume=True)
+    one = run(s, 8192, seed=31, workers=1)
+    assert again.chunk == 4096 and one.chunk == 8192
+    for k in one.data:
+        np.testing.assert_array_equal(one.data[k], two.data[k])
+        np.testing.assert_array_equal(one.data[k], again.data[k])
+
+
 def test_resume_identical(tmp_path):
     s = frozen(h=40.0)
     full = run(s, 12, seed=3, out=tmp_path / "a")
