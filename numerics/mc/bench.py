@@ -7,8 +7,20 @@ import time
 
 import numpy as np
 
+from . import budget
+from .footprint import peak_memory
 from .run import run
 from .scene import from_dict, load
+
+#: the workloads whose memory is measured: (label, scene, overrides, samples full / quick, workers)
+MEMORY_WORKLOADS = (
+    ("fig4 (h = 400, 2w = 500)", "fig4", [], (1000, 64), 2),
+    ("fig5 (h = 400, 2w = 2400)", "fig5", [], (32, 8), 2),
+    ("annealed, branch-sampled (h = 200, 2w = 500)", "annealed",
+     ["geometry.height=200", "geometry.width=500", "effects.branching=sample"], (1 << 21, 1 << 18), 2),
+    ("mean field, confined layer (h = 400)", "confined-mean-field", [], (256, 128), 2),
+    ("frozen 3-D (h = 200, 2w = 100)", "frozen3d", [], (8, 2), 2),
+)
 
 
 def _timed(scene, samples, seed=1, **kw):
@@ -108,6 +120,19 @@ def scaling(quick: bool = False) -> dict:
     return out
 
 
+def memory(quick: bool = False) -> list[dict]:
+    """Peak memory of each of :data:`MEMORY_WORKLOADS`, parent and workers together
+    (``footprint.peak_memory``: each in a fresh interpreter), beside the estimate that
+    ``budget`` refuses runs by (an upper bound by design)."""
+    rows = []
+    for label, scene, over, (n_full, n_quick), workers in MEMORY_WORKLOADS:
+        n = n_quick if quick else n_full
+        got = peak_memory(scene, over, n, workers)
+        est = budget.estimate(load(scene, over), n, workers)["total"] / 2 ** 20
+        rows.append({"workload": label, "samples": n, "workers": workers, "estimate_MB": est} | got)
+    return rows
+
+
 def mc_bench(quick: bool = False) -> dict:
     """Measured medians (seconds) and derived rates; one run, one machine."""
     out: dict = {}
@@ -165,6 +190,7 @@ def mc_bench(quick: bool = False) -> dict:
             out[f"fig5_h400_seconds_per_sample_2_workers{label}"] = t / 32
             out[f"fig5_h400_unsettled_of_32{label}"] = int(np.sum(r.per_sample("unsettled")))
     out.update(scaling(quick))
+    out["memory"] = memory(quick)
     out["max_rss_MB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     out["max_rss_children_MB"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     return out
@@ -195,7 +221,27 @@ def write_report(res: dict, path) -> None:
         if f"{eng}_parallel_efficiency_2_workers" in res:
             table.append(f"| {eng} | {res[eng + '_parallel_seconds_1_and_2_workers']} | "
                          f"{res[eng + '_parallel_efficiency_2_workers']:.2f} |")
+    if res.get("memory"):
+        table += ["", "## Memory per workload (peak, parent and workers together)", "",
+                  "PSS: the largest sum sampled (every 0.25 s) of the processes' proportional set sizes, which "
+                  "count each page shared between them once (the physical memory the run holds); HWM sum: the "
+                  "processes' RSS high-water marks added up (exact per process, an upper bound of the peak: "
+                  "shared pages once per process); the estimate is the one runs are refused by "
+                  "(`numerics/mc/budget.py`, an upper bound by design). Each workload in a fresh interpreter; "
+                  "its seconds with the sampler beside it.", "",
+                  "| workload | samples | workers | PSS (MB) | HWM sum (MB) | processes | run (s) | estimate (MB) |",
+                  "|---|---|---|---|---|---|---|---|"]
+        for m in res["memory"]:
+            if "unavailable" in m:
+                table.append(f"| {m['workload']} | {m['samples']} | {m['workers']} | {m['unavailable']} | | | | "
+                             f"{m['estimate_MB']:.0f} |")
+            else:
+                table.append(f"| {m['workload']} | {m['samples']} | {m['workers']} | {m['pss_MB']:.0f} | "
+                             f"{m['hwm_sum_MB']:.0f} | {m['processes']} | {m['seconds']:.1f} | "
+                             f"{m['estimate_MB']:.0f} |")
     for k, v in res.items():
+        if k == "memory":
+            continue
         if isinstance(v, dict):
             var = "2w" if k.endswith("_2w") else ("samples" if k.endswith("_samples") else "h")
             v = ", ".join(f"{var}={a}: {b:.3g} s" for a, b in v.items())

@@ -5,11 +5,19 @@ without an estimate it starts and dies inside numpy asking for hundreds of GiB. 
 estimate below is an upper bound of the two costs that grow with the input:
 
 - per worker, the working set of one chunk: for a frozen medium the defects of a sample
-  (positions, cell grid, node state and the chains they send; measured at about 2 kB a
-  defect over 2e4 to 9e4 defects, counted here as 4 kB) on top of a fixed ~150 MB; for an
-  annealed medium the chunk's tallies (field cells and bottom bins per sample);
+  (positions, cell grid, node state; measured at about 2 kB a defect over 2e4 to 9e4
+  defects, counted here as 4 kB) and the table of the chains the settle procedure emits
+  (below), on top of a fixed ~150 MB; for an annealed medium the chunk's tallies (field
+  cells and bottom bins per sample);
 - in the parent, the per-sample arrays every run keeps (walls, ledger, field tallies and,
   when asked, each sample's bottom profile), for all samples.
+
+The chain table (``frozen._new_net``) is not compacted: every update emits up to two
+chains, so a sample that runs to the work cap ``effects.max_events`` fills up to
+2 max_events + sources rows of :data:`BYTES_PER_CHAIN` bytes, whatever the box (Figure 5's
+box: 460 MB a worker, measured with ``chainsplit bench mc``).  A box whose table starts
+smaller (256 rows a defect) doubles it when it runs out, the old table alive while the new
+one is made: at most three times that many rows.
 
 The limit is 80 % of this machine's physical memory.
 """
@@ -25,6 +33,11 @@ BYTES_PER_DEFECT = 4096
 FIXED = 150e6
 #: share of the physical memory a run may plan to use
 SHARE = 0.8
+#: bytes of a row of the frozen engine's chain table (``frozen._new_net``): ci (3 int64), cf
+#: (7 float64 in 2-D, 10 in 3-D), in_next, in_prev, out_next, mark, stack (int64), alive (bool)
+BYTES_PER_CHAIN = {2: 8 * (3 + 7 + 5) + 1, 3: 8 * (3 + 10 + 5) + 1}
+#: rows of the chain table per defect when a box starts small (``frozen.Network``)
+ROWS_PER_DEFECT = 256
 
 
 class MemoryBudgetError(ValueError):
@@ -46,6 +59,22 @@ def defects_per_sample(scene) -> float:
     return m.defect_density * volume
 
 
+def sources(scene) -> int:
+    """The number of source chains of a frozen sample (a uniform load: one per ``spacing``)."""
+    src, g = scene.source, scene.geometry
+    if src.kind == "uniform":
+        return math.ceil(g.width / src.spacing) ** (g.dim - 1)
+    return 2 if src.kind == "two-chains" else 1
+
+
+def chain_table(scene) -> float:
+    """Upper bound, in bytes, of the frozen engine's chain table at its peak (module docstring)."""
+    need = 2 * scene.effects.max_events + sources(scene) + 1
+    start = ROWS_PER_DEFECT * (defects_per_sample(scene) + 1)
+    rows = need if start >= need else 3 * need   # a table that starts small may double past need
+    return rows * BYTES_PER_CHAIN[scene.geometry.dim]
+
+
 def estimate(scene, samples: int, workers: int = 1) -> dict:
     """Upper-bound memory estimate of a run, in bytes: ``{"worker": ..., "parent": ...,
     "total": ...}`` (``total`` = workers x worker + parent)."""
@@ -57,7 +86,7 @@ def estimate(scene, samples: int, workers: int = 1) -> dict:
                       + (t.bottom_bins if t.bottom and t.bottom_samples else 0))
     if scene.medium.kind == "frozen":
         per_sample += 8 * 3 * (t.field_cells[1] if t.fields else 0)
-        worker = FIXED + BYTES_PER_DEFECT * defects_per_sample(scene)
+        worker = FIXED + BYTES_PER_DEFECT * defects_per_sample(scene) + chain_table(scene)
     else:
         worker = FIXED + 2 * DEFAULT_CHUNK["annealed"] * per_sample
     parent = FIXED + 2 * samples * per_sample   # the chunks and their concatenation
@@ -74,7 +103,7 @@ def check_memory(scene, samples: int, workers: int = 1, available: float | None 
     gib = 2 ** 30
     if scene.medium.kind == "frozen" and workers * est["worker"] > est["parent"]:
         n = defects_per_sample(scene)
-        room = (avail - est["parent"]) / workers - FIXED
+        room = (avail - est["parent"]) / workers - FIXED - chain_table(scene)
         g = scene.geometry
         hmax = max(room, 0) / BYTES_PER_DEFECT / (n / g.height)
         raise MemoryBudgetError(

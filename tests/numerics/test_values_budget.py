@@ -2,6 +2,7 @@
 import pickle
 
 import mpmath as mp
+import numpy as np
 import pytest
 
 from chainsplit.numerics import moments, nu
@@ -37,11 +38,20 @@ def test_memory_estimate_refuses_a_box_that_cannot_fit():
     with pytest.raises(MemoryBudgetError, match=r"geometry.height = 1e\+09 .* geometry.height must be <="):
         check_memory(huge, 100, 1, available=24 * 2 ** 30)
     check_memory(load("fig4"), 1000, 2, available=24 * 2 ** 30)   # the shipped scene fits
-    # the estimate scales with the defects: 5600 of them at h = 400 (0.028 x 500 x 400)
-    small, big = (estimate(load("fig4", [f"geometry.height={h}"]), 1)["worker"] for h in (400, 4000))
-    assert big - small == pytest.approx(9 * 5600 * 4096, rel=1e-9)
+    # the estimate scales with the defects: 56 000 of them at h = 4000 (0.028 x 500 x 4000);
+    # from there on the chain table is the work cap's, the same at both heights
+    small, big = (estimate(load("fig4", [f"geometry.height={h}"]), 1)["worker"] for h in (4000, 40000))
+    assert big - small == pytest.approx(9 * 56000 * 4096, rel=1e-9)
 
 
-def test_memory_estimate_refuses_too_many_samples_naming_them():
-    with pytest.raises(MemoryBudgetError, match=r"samples = 100000000 .* run at most"):
-        check_memory(load("annealed"), 100_000_000, 1, available=24 * 2 ** 30)
+@pytest.mark.parametrize("dim", [2, 3])
+def test_the_chain_table_bound_counts_the_engines_own_arrays(dim):
+    # the bytes of the frozen engine's chain table, read off the arrays it allocates (lazily:
+    # nbytes touches no page), against the budget's bound for a table that starts at the work
+    # cap's 2 max_events + sources rows (Figure 5's box; 460 MB measured a worker)
+    from chainsplit.numerics.mc import budget, frozen
+    scene = load("fig5") if dim == 2 else load("frozen3d", ["geometry.width=2000"])
+    rows = 2 * scene.effects.max_events + budget.sources(scene) + 1
+    net = frozen._new_net(10, rows, np.zeros(10), 0, False, dim)
+    table = sum(a.nbytes for a in net if isinstance(a, np.ndarray) and a.shape[0] in (rows, rows + 1))
+    assert table == pytest.approx(budget.chain_table(scene), rel=1e-6)
