@@ -7,7 +7,8 @@ square lattice of vertical chains, h = 200: 17.6 lambda):
   (measured, over independent DSMC fields);
 * the equation's deterministic solution (``numerics.transport.merging3d``, polar nodes
   and force bins refined and extrapolated) against its DSMC (``numerics.mc.meanfield``) in
-  the same windows.
+  the same windows;
+* the deterministic solution against the frozen network twice as deep (h = 400: 35 lambda).
 """
 from __future__ import annotations
 
@@ -56,7 +57,38 @@ def run(ctx: Context) -> list[Check]:
     per = np.array([_windows(r) for r in runs])   # (fields, windows): sigma_xx / sigma_zz of each field's samples
     mm, me = per.mean(axis=0), per.std(axis=0, ddof=1) / math.sqrt(FIELDS_3D)
     fw = fc_check.windows(fc_check.settled_rows(frozen))
-    return [_against_frozen(frozen, fw, runs, mm, me, h, n)] + _deterministic(ctx, runs, mm, me, fw, h)
+    return ([_against_frozen(frozen, fw, runs, mm, me, h, n)] + _deterministic(ctx, runs, mm, me, fw, h)
+            + [_deeper(ctx)])
+
+
+def _deeper(ctx: Context) -> Check:
+    """The deterministic solution against the frozen network twice as deep (h = 400, 35 lambda:
+    ``frozen_confined``'s second 3-D layer, its run shared), where no DSMC is run (a field
+    there would take about ten minutes)."""
+    law, theta, h, n = fc_check.CASES_3D_FULL[1]
+    frozen = ctx.runs.run(fc_check.scene3d(law, theta, h), n, fc_check.SEED + 21, workers=2)
+    fw = fc_check.windows(fc_check.settled_rows(frozen))
+    sols, windows = _solved(ctx, mean_field_scene3d(h))
+    det, derr, parts = deterministic_estimate(windows)
+    rows = []
+    for w, (lo, hi) in enumerate(fc_check.WINDOWS):
+        d, c = det[w] - fw[w, 0], math.hypot(derr[w], fw[w, 1])
+        rows.append(f"{lo:g}-{hi:g} h: deterministic {det[w]:.4f} +- {derr[w]:.4f} (nodes "
+                    f"{', '.join(f'{windows[(k, BINS_3D[0])][w]:.4f}' for k in ANGLES_3D)}, order "
+                    f"{parts['angles'][w].order:.2f}; bins "
+                    f"{', '.join(f'{windows[(ANGLES_3D[0], b)][w]:.4f}' for b in BINS_3D)}), "
+                    f"frozen {fw[w, 0]:.4f} +- {fw[w, 1]:.4f}: {d:+.4f} +- {c:.4f} "
+                    f"({'differ' if abs(d) > 3 * c else 'undecided'}, {d / fw[w, 0]:+.1%})")
+    return Check(
+        f"merging theory in 3-D: sigma_xx/sigma_zz of the confined layer (h = {h:g}), frozen against the "
+        "mean-field equation's deterministic solution",
+        "(the ratio of the 3-D frozen network, from the theory of its merging)", "", float(det[1]), float(derr[1]),
+        "MEASURED",
+        "measured: the deterministic solution (this column: the middle window; extrapolated in the grids as at "
+        "h = 200) against the frozen network in each depth window; the two differ where the difference exceeds "
+        "3 combined errors, else undecided",
+        "; ".join(rows) + f" ({int((~frozen.data['unsettled'].astype(bool)).sum())} settled of {n} frozen samples; "
+        f"the finest solve {sols[(ANGLES_3D[-1], BINS_3D[0])].seconds:.0f} s)")
 
 
 def _windows(r) -> list[float]:
@@ -118,8 +150,9 @@ def deterministic_estimate(values: dict) -> tuple[np.ndarray, np.ndarray, dict]:
     return np.array(out), np.array(err), parts
 
 
-def _deterministic(ctx: Context, runs, mm, me, fw, h) -> list[Check]:
-    scene = runs[0].scene
+def _solved(ctx: Context, scene) -> tuple[dict, dict]:
+    """The deterministic solutions of ``scene`` on the grids of :func:`deterministic_estimate`
+    (saved with the session's runs), and their sigma_xx/sigma_zz in each depth window."""
     H = scene.geometry.height
     sols = {}
     for k, b in sorted({(k, BINS_3D[0]) for k in ANGLES_3D} | {(ANGLES_3D[0], b) for b in BINS_3D} | {BOTH_3D}):
@@ -129,6 +162,13 @@ def _deterministic(ctx: Context, runs, mm, me, fw, h) -> list[Check]:
     windows = {key: [float(s.sigma_xx[(s.z > lo * H) & (s.z < hi * H)].sum()
                            / s.sigma_zz[(s.z > lo * H) & (s.z < hi * H)].sum()) for lo, hi in fc_check.WINDOWS]
                for key, s in sols.items()}
+    return sols, windows
+
+
+def _deterministic(ctx: Context, runs, mm, me, fw, h) -> list[Check]:
+    scene = runs[0].scene
+    H = scene.geometry.height
+    sols, windows = _solved(ctx, scene)
     det, derr, parts = deterministic_estimate(windows)
     fine = sols[(ANGLES_3D[-1], BINS_3D[0])]
     finest_bins = sols[(ANGLES_3D[0], BINS_3D[-1])]
