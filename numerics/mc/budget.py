@@ -70,7 +70,8 @@ def sources(scene) -> int:
 def chain_table(scene) -> float:
     """Upper bound, in bytes, of the frozen engine's chain table at its peak (module docstring)."""
     need = 2 * scene.effects.max_events + sources(scene) + 1
-    start = ROWS_PER_DEFECT * (defects_per_sample(scene) + 1)
+    m = defects_per_sample(scene)   # the mean: a sample's own count is 5 sd below it once in 3.5 million
+    start = ROWS_PER_DEFECT * (m - 5 * math.sqrt(m) + 1)
     rows = need if start >= need else 3 * need   # a table that starts small may double past need
     return rows * BYTES_PER_CHAIN[scene.geometry.dim]
 

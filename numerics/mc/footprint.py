@@ -23,6 +23,7 @@ import json
 import os
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -61,8 +62,6 @@ def _field(path: str, name: str) -> float:
     return 0.0
 
 
-
-
 _WORKLOAD = """
 import json, sys, time
 from chainsplit.numerics.mc.run import run
@@ -88,16 +87,20 @@ def peak_memory(scene: str, overrides: list[str], samples: int, workers: int, se
     if not Path(f"/proc/{os.getpid()}/smaps_rollup").exists():
         return {"unavailable": "needs Linux's /proc/PID/smaps_rollup"}
     arg = json.dumps([scene, list(overrides), int(samples), int(workers), int(seed)])
-    proc = subprocess.Popen([sys.executable, "-c", _WORKLOAD, arg], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
-    peak_pss, hwm = 0.0, {}
-    while proc.poll() is None:
-        pids = _tree(proc.pid)
-        peak_pss = max(peak_pss, sum(_field(f"/proc/{p}/smaps_rollup", "Pss") for p in pids))
-        for p in pids:   # a process's high-water mark only grows: keep its last reading
-            hwm[p] = max(hwm.get(p, 0.0), _field(f"/proc/{p}/status", "VmHWM"))
-        time.sleep(interval)
-    out, err = proc.communicate()
+    # the workload's output goes to files, not pipes: a pipe nobody reads while the loop
+    # below samples would stop the workload once its buffer filled
+    with tempfile.TemporaryFile("w+") as fo, tempfile.TemporaryFile("w+") as fe:
+        proc = subprocess.Popen([sys.executable, "-c", _WORKLOAD, arg], stdout=fo, stderr=fe, text=True)
+        peak_pss, hwm = 0.0, {}
+        while proc.poll() is None:
+            pids = _tree(proc.pid)
+            peak_pss = max(peak_pss, sum(_field(f"/proc/{p}/smaps_rollup", "Pss") for p in pids))
+            for p in pids:   # a process's high-water mark only grows: keep its last reading
+                hwm[p] = max(hwm.get(p, 0.0), _field(f"/proc/{p}/status", "VmHWM"))
+            time.sleep(interval)
+        fo.seek(0)
+        fe.seek(0)
+        out, err = fo.read(), fe.read()
     if proc.returncode:
         raise RuntimeError(f"the workload {scene} {overrides} failed (exit {proc.returncode}): {err[-2000:]}")
     mb = 2.0 ** 20

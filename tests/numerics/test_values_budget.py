@@ -55,3 +55,8 @@ def test_the_chain_table_bound_counts_the_engines_own_arrays(dim):
     net = frozen._new_net(10, rows, np.zeros(10), 0, False, dim)
     table = sum(a.nbytes for a in net if isinstance(a, np.ndarray) and a.shape[0] in (rows, rows + 1))
     assert table == pytest.approx(budget.chain_table(scene), rel=1e-6)
+
+
+def test_memory_estimate_refuses_too_many_samples_naming_them():
+    with pytest.raises(MemoryBudgetError, match=r"samples = 100000000 .* run at most"):
+        check_memory(load("annealed"), 100_000_000, 1, available=24 * 2 ** 30)
