@@ -36,7 +36,7 @@ SHARE = 0.8
 #: bytes of a row of the frozen engine's chain table (``frozen._new_net``): ci (3 int64), cf
 #: (7 float64 in 2-D, 10 in 3-D), in_next, in_prev, out_next, mark, stack (int64), alive (bool)
 BYTES_PER_CHAIN = {2: 8 * (3 + 7 + 5) + 1, 3: 8 * (3 + 10 + 5) + 1}
-#: rows of the chain table per defect when a box starts small (``frozen.Network``)
+#: rows of the chain table per defect that a box starts with, at most (the frozen engine reads it here)
 ROWS_PER_DEFECT = 256
 
 

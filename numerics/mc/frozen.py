@@ -70,6 +70,7 @@ import numpy as np
 from ..jit import kernel
 from ..sampling import W1, W2, child_dirs
 from . import network_stats
+from .budget import ROWS_PER_DEFECT
 from .defects import GIVEN_UP, Medium, cast, is_three, place_defects
 from .geometry import BOTTOM, Box, source_chains
 from .scene import Scene
@@ -194,7 +195,7 @@ class Network:
         # always suffice; the room is cleared when a settle starts, so small boxes start
         # with less and grow on demand (a settle that runs out is rerun with twice the room)
         cap = scene.effects.max_events
-        self._capacity = int(min(2 * cap + self.source.shape[0] + 1, 256 * (m + 1)))
+        self._capacity = int(min(2 * cap + self.source.shape[0] + 1, ROWS_PER_DEFECT * (m + 1)))
         self._state = None
 
     def settle(self, order_rng: np.random.Generator | None = None) -> tuple[bool, int]:
