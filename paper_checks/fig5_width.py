@@ -5,7 +5,10 @@ import math
 
 import numpy as np
 
-from .common import LENGTH_UNIT, Check, decide, elastic, plain_log_ticks, plt, power_law_fit, profile_width, save, stamp, verdict
+from chainsplit.numerics.elastic_layer import base_profile
+
+from .common import (LENGTH_UNIT, Check, decide, elastic, plain_log_ticks, plt, power_law_fit, profile_width, save,
+                     stamp, verdict)
 from .simulations import Context
 
 HEIGHTS_QUICK = (50, 100, 200)
@@ -69,6 +72,34 @@ def shape_distances(per: np.ndarray, x: np.ndarray, h: float) -> tuple[float, fl
     return float(np.sum(np.abs(gn - ge)) * dx), float(np.sum(np.abs(gn - gg)) * dx)
 
 
+#: the planar Poisson ratios of the bonded layers the base profile is held against (a
+#: positive strain energy needs -1 < nu < 1); the smooth base is the same for every nu
+LAYER_NUS = tuple(np.round(np.linspace(-0.9, 0.95, 38), 3))
+
+
+def layer_shapes(x: np.ndarray, h: float) -> dict:
+    """The base profiles of elastic layers of thickness ``h`` on a rigid base under a point
+    load, at the bin centres ``x``, each normalized to unit area on them: {(base, nu): profile}."""
+    dx = x[1] - x[0]
+    out = {}
+    for base, nus in (("bonded", LAYER_NUS), ("smooth", (0.0,))):
+        for nu in nus:
+            g = base_profile(x, h, float(nu), base)
+            out[(base, float(nu))] = g / (g.sum() * dx)
+    return out
+
+
+def rigid_base_margin(per: np.ndarray, x: np.ndarray, h: float, layers: dict) -> tuple[float, tuple, float, float]:
+    """How much nearer G_e the mean bottom profile of ``per`` is than the nearest layer of
+    ``layers`` (L1 on ``|x| <= 3h``, all normalized there): (L1(nearest layer) - L1(G_e), that
+    layer's key, its L1, L1(G_e))."""
+    win, dx, gn, ge, _, _ = _shapes(per, x, h)
+    l1 = {key: float(np.sum(np.abs(gn - g)) * dx) for key, g in layers.items()}
+    best = min(l1, key=l1.get)
+    d_el = float(np.sum(np.abs(gn - ge)) * dx)
+    return l1[best] - d_el, best, l1[best], d_el
+
+
 def run(ctx: Context) -> list[Check]:
     out = ctx.out
     rows = widths(ctx)
@@ -90,6 +121,15 @@ def run(ctx: Context) -> list[Check]:
     win, dx, gn, ge, gg, norm = _shapes(per, x, h)
     gerr = per[:, win].std(axis=0, ddof=1) / np.sqrt(per.shape[0]) / norm
     n = r.samples
+    # the other elastic reading of a finite layer: the bottom as a rigid base (bonded or smooth)
+    layers = layer_shapes(x[win], h)
+    rb, rb_key, rb_l1, _ = rigid_base_margin(per, x, h, layers)
+    rb_boot = [rigid_base_margin(per[rng.integers(0, per.shape[0], per.shape[0])], x, h, layers)[0]
+               for _ in range(200)]
+    rb_err = float(np.std(rb_boot))
+    nearest = f"{rb_key[0]} base" + (f", nu = {rb_key[1]:g}" if rb_key[0] == "bonded" else "")
+    layer_width = {key: profile_width(x[win], g) / h for key, g in layers.items()}
+    bonded_w = [w for key, w in layer_width.items() if key[0] == "bonded"]
     deep = []
     if not ctx.quick:
         # every depth on the window the box allows at the deepest (the fit's own runs)
@@ -135,9 +175,12 @@ def run(ctx: Context) -> list[Check]:
     a2.plot(x[win] / h, gn * h, "k-", lw=0.8, drawstyle="steps-mid", label=f"simulation, h = {h:g} {LENGTH_UNIT}")
     a2.plot(x[win] / h, ge * h, "-", color="C0", label=f"elastic G_e (L1 {d_el:.3f} +- {e_el:.3f})")
     a2.plot(x[win] / h, gg * h, "--", color="C3", label=f"Gaussian, same width (L1 {d_ga:.3f} +- {e_ga:.3f})")
+    a2.plot(x[win] / h, layers[rb_key] * h, ":", color="C2", label=f"nearest elastic layer on a rigid base ({nearest}; "
+            f"L1 {rb_l1:.3f})")
     a2.set_xlabel("x / h")
     a2.set_ylabel("h G(x, h) (unit area on |x| < 3h)")
-    a2.set_ylim(0, None)
+    a2.set_ylim(min(0.0, float(np.min(layers[rb_key] * h))), None)
+    a2.axhline(0.0, color="k", lw=0.5)
     a2.legend(fontsize=8, loc="upper left", framealpha=0.9)
     a2.set_title(f"shape at h = {h:g} {LENGTH_UNIT}", fontsize=10)
     fig.suptitle("Figure 5: width of the response against depth, and its shape at the largest depth")
@@ -182,4 +225,16 @@ def run(ctx: Context) -> list[Check]:
               f"at h = {h:g}: L1 to G_e {d_el:.3f} +- {e_el:.3f}, to the Gaussian of the same width "
               f"{d_ga:.3f} +- {e_ga:.3f}; the difference is bootstrapped over the {n} samples as a whole; all "
               "three normalized on |x| < 3h", figures=[path], derived="L1(Gaussian) - L1(G_e) > 0"),
+        Check("Figure 5 base: a half-plane's depth, not a rigid base",
+              "(not in the paper) the paper's elastic reference is the half-plane's stress at depth h; an elastic "
+              "layer of thickness h on a rigid base is the other reading, and the only stress response that depends "
+              "on nu", "closer to G_e", rb, rb_err, decide(rb, rb_err),
+              "L1(nearest rigid-base layer) - L1(G_e) > 3 bootstrap standard errors: PASS; < -3: FAIL; otherwise "
+              "UNDECIDED; the nearest over bonded bases with nu = -0.9 to 0.95 and the smooth base",
+              f"at h = {h:g}: L1 to G_e {d_el:.3f}, to the nearest layer ({nearest}) {rb_l1:.3f}; rms width on "
+              f"|x| < 3h / h: simulation {_window_width(per.mean(axis=0), x, h) / h:.3f}, G_e "
+              f"{profile_width(x[win], ge) / h:.3f}, bonded layers {min(bonded_w):.3f} to {max(bonded_w):.3f}, "
+              f"smooth {layer_width[('smooth', 0.0)]:.3f} (the layers' profiles go negative, tension, beyond about "
+              "1.5 h); the layer is infinite, the box's side walls are at 1200", figures=[path],
+              derived="elastic layer on a rigid base (theory.elastic_layer), all nu"),
     ] + more

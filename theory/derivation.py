@@ -10,7 +10,7 @@ from functools import lru_cache
 
 import sympy as sp
 
-from . import elasticity, flamant, hierarchy, kernel, merging, scale_free, sphere
+from . import elastic_layer, elasticity, flamant, hierarchy, kernel, merging, scale_free, sphere
 from .indices import D
 
 
@@ -256,6 +256,7 @@ def _derive(dim: sp.Expr) -> Derivation:
                    lim["strong"]))
     st.extend(_merging_steps())
     st.extend(_flamant_steps())
+    st.extend(_elastic_layer_steps())
     st.extend(_scale_free_steps())
     return Derivation(D, tuple(st), results(D))
 
@@ -329,6 +330,31 @@ def _flamant_steps() -> list[Step]:
              sp.Tuple(*sp.symbols("sigma_rr sigma_thetatheta sigma_rtheta")), sp.Tuple(*pol.values())),
         Step("flamant_profile", r"The vertical stress at depth $h$ per unit force: the paper's $G_e$.",
              sp.Function("G_e")(fl.x, fl.h), fl.bottom_profile()),
+    ]
+
+
+def _elastic_layer_steps() -> list[Step]:
+    """An elastic layer on a rigid base (``elastic_layer.py``): the one point response that shows nu."""
+    el = elastic_layer
+    g, _ = el.general_mode()
+    chk = el.checks()
+    return [
+        Step("layer_mode", r"A half-plane's stress is the same for every $\nu$, so it cannot show one; a layer of "
+             r"thickness $h$ on a rigid base can. Under a surface pressure $\cos kx$ its Airy function is "
+             r"$\phi = \cos(kx)\, g(z)$, and $\nabla^4\phi = 0$ is an ordinary equation for $g$, solved:",
+             sp.Function("g")(el.z), g),
+        Step("layer_transfer_bonded", r"Displacements from the planar Hooke law ($e_{xx} = (\sigma_{xx} - \nu "
+             r"\sigma_{zz})/E$, $e_{xz} = (1+\nu)\sigma_{xz}/E$); the surface loaded without shear, the base "
+             r"bonded ($u_x = u_z = 0$ at $z = h$). The base pressure per unit surface pressure, $q = kh$:",
+             sp.Function("T_bonded")(el.q, el.nu), el.transfer("bonded")),
+        Step("layer_transfer_smooth", r"The same on a smooth base ($u_z = 0$, no shear at $z = h$): free of $\nu$, "
+             r"as Michell's theorem says of a body loaded by tractions alone (mirrored about the base, it is one):",
+             sp.Function("T_smooth")(el.q), el.transfer("smooth")),
+        Step("layer_checks", r"Checks (each vanishes): the displacements compatible for every mode, $T(0) = 1$ on "
+             r"both bases (the load reaches the base), and $\partial T_{smooth}/\partial\nu$. The measured "
+             r"profiles are far from any such layer and close to $G_e$: the bottom of the network is a depth of a "
+             r"half-plane, not a rigid base (paper check fig5_width; docs/physics.md §11).",
+             sp.Tuple(*sp.symbols("compatibility T0_bonded T0_smooth dTsmooth_dnu")), sp.Tuple(*chk.values())),
     ]
 
 
