@@ -5,10 +5,10 @@
 
     G(x) = (P / (pi h)) int_0^inf T(q, nu) cos(q x / h) dq.
 
-T is taken through ``lambdify``. It decays like q e^{-q} (the bonded base) or 2 q e^{-q}
-(the smooth one), so the integral is cut at ``Q_MAX`` = 60, where the integrand is below
-1e-23, and done by Gauss-Legendre panels of width 1/2 (16 nodes each): the tests hold it
-to 1e-10 against an adaptive quadrature.
+T is taken through ``lambdify``. It decays like 4 q e^{-q} / (3 - nu) (the bonded base) or
+2 q e^{-q} (the smooth one), so the integral is cut at ``Q_MAX`` = 60, where the integrand is
+about 1e-24 / (3 - nu), and done by Gauss-Legendre panels of width 1/2 (16 nodes each): the
+tests hold it to 1e-10 / h against an adaptive quadrature.
 """
 from __future__ import annotations
 
