@@ -19,6 +19,8 @@ import sympy as sp
 
 from chainsplit.theory import elastic_layer as theory
 
+from .gauss import np_nodes
+
 __all__ = ["BASES", "NU_RANGE", "Q_MAX", "base_profile", "transfer"]
 
 BASES = theory.BASES
@@ -56,10 +58,9 @@ def transfer(q: np.ndarray, nu: float, base: str = "bonded") -> np.ndarray:
 
 @lru_cache(maxsize=None)
 def _nodes() -> tuple[np.ndarray, np.ndarray]:
-    t, w = np.polynomial.legendre.leggauss(_NODES)
+    t, w = np_nodes(_NODES)   # on [0, 1]
     starts = np.arange(0.0, Q_MAX, _PANEL)
-    qs = (starts[:, None] + (t[None, :] + 1) * _PANEL / 2).ravel()
-    return qs, np.tile(w * _PANEL / 2, starts.size)
+    return (starts[:, None] + t[None, :] * _PANEL).ravel(), np.tile(w * _PANEL, starts.size)
 
 
 def base_profile(x: np.ndarray, h: float, nu: float, base: str = "bonded") -> np.ndarray:
