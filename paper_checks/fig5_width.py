@@ -234,7 +234,8 @@ def run(ctx: Context) -> list[Check]:
               f"at h = {h:g}: L1 to G_e {d_el:.3f}, to the nearest layer ({nearest}) {rb_l1:.3f}; rms width on "
               f"|x| < 3h / h: simulation {_window_width(per.mean(axis=0), x, h) / h:.3f}, G_e "
               f"{profile_width(x[win], ge) / h:.3f}, bonded layers {min(bonded_w):.3f} to {max(bonded_w):.3f}, "
-              f"smooth {layer_width[('smooth', 0.0)]:.3f} (the layers' profiles go negative, tension, beyond about "
-              "1.5 h); the layer is infinite, the box's side walls are at 1200", figures=[path],
+              f"smooth {layer_width[('smooth', 0.0)]:.3f} (the smooth layer's profile and the bonded ones' up to "
+              "nu = 0.3 go negative, tension, beyond 1.3 to 1.7 h); the layer is infinite, the box's side walls are "
+              "at 1200", figures=[path],
               derived="elastic layer on a rigid base (theory.elastic_layer), all nu"),
     ] + more
