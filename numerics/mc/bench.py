@@ -104,7 +104,12 @@ def scaling(quick: bool = False) -> dict:
         evs.append(float(r.per_sample("events").sum()))
     slope, icpt = np.polyfit(sizes, ts, 1)
     out["annealed_run_seconds_by_samples"] = dict(zip(sizes, ts))
-    out["annealed_fixed_cost_seconds"] = float(icpt)
+    # the fixed cost measured, not fitted: a one-sample run pays everything a run pays
+    # whatever its size (scene, chunking, tallies, reduction); the fit's intercept is beside
+    # it, and is noise about zero once the fixed cost is small against the largest runs
+    # (negative when the runs' cost per sample rises with their size)
+    out["annealed_fixed_cost_seconds"] = _timed(sc, 1, repeats=9)[0]
+    out["annealed_time_against_samples_intercept_seconds"] = float(icpt)
     out["annealed_margin_collisions_per_s"] = (evs[-1] - evs[-2]) / (ts[-1] - ts[-2])
     # parallel efficiency: the same run on 1 and on 2 worker processes (process start-up,
     # pickling and the parent's reduction included)
