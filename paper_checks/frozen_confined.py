@@ -65,9 +65,11 @@ UNSETTLED_FULL = (("independent-angles", "45deg", 200.0, 6), ("independent-angle
 #: settle (version 0.6) settled 47 of 48 samples within 33 113 updates at h = 200 and 10 of 12
 #: within 66 278 at h = 400, and its shuffled retries rescued none of the other 3 under 8 million
 #: (6 retries, 33-37 s each at h = 400): hence a cap of 1 million.  A settled sample's settle
-#: takes about 0.12 s at h = 200 and 0.30 s at h = 400 (one core, 2026-12-22)
+#: takes about 0.12 s at h = 200 and 0.30 s at h = 400 (one core, 2026-12-22).  192 samples at
+#: both depths (188 and 182 settle; 49 and 60 s on 2 workers), not 48 and 12: the mean field's
+#: deterministic solution is held against them to 0.3 % of the ratio (merging_3d, docs section 9)
 CASES_3D_QUICK = (("independent-angles", "30deg", 100.0, 8),)
-CASES_3D_FULL = (("independent-angles", "30deg", 200.0, 48), ("independent-angles", "30deg", 400.0, 12))
+CASES_3D_FULL = (("independent-angles", "30deg", 200.0, 192), ("independent-angles", "30deg", 400.0, 192))
 CAP_3D = 1_000_000
 #: in 3-D already at 45 deg: 4 of 4 samples do not settle at h = 50 or 100 under 2 million
 #: updates, 2 of 4 at h = 25 (measured)

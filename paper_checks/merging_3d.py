@@ -33,10 +33,10 @@ from .simulations import Context
 #: within its errors but the stress ratio is still 0.006 above the deterministic solution's
 #: (3.2-3.6 combined errors); about 150 s a field on 2 cores
 FIELDS_3D, SAMPLES_3D, MF_SAMPLES_3D, SWEEPS_3D, SEED_3D = 4, 256, 128, 12, 4800
-#: the deterministic grids: polar nodes (their intervals halved twice) at 4 force bins a decade,
-#: force bins a decade (doubled twice) on the coarsest nodes, and the finer of both together
-#: (their changes add to within the difference it measures)
-ANGLES_3D, BINS_3D, BOTH_3D = (17, 33, 65), (4, 8, 16), (33, 8)
+#: the deterministic grids: polar nodes (their intervals halved twice) at 4 and at 8 force bins a
+#: decade, and force bins a decade (doubled twice) on the coarsest nodes
+ANGLES_3D, BINS_3D = (17, 33, 65), (4, 8, 16)
+GRIDS_3D = tuple(sorted({(k, b) for k in ANGLES_3D for b in BINS_3D[:2]} | {(ANGLES_3D[0], b) for b in BINS_3D}))
 
 
 def mean_field_scene3d(h: float):
@@ -73,10 +73,7 @@ def _deeper(ctx: Context) -> Check:
     rows = []
     for w, (lo, hi) in enumerate(fc_check.WINDOWS):
         d, c = det[w] - fw[w, 0], math.hypot(derr[w], fw[w, 1])
-        rows.append(f"{lo:g}-{hi:g} h: deterministic {det[w]:.4f} +- {derr[w]:.4f} (nodes "
-                    f"{', '.join(f'{windows[(k, BINS_3D[0])][w]:.4f}' for k in ANGLES_3D)}, order "
-                    f"{parts['angles'][w].order:.2f}; bins "
-                    f"{', '.join(f'{windows[(ANGLES_3D[0], b)][w]:.4f}' for b in BINS_3D)}), "
+        rows.append(f"{lo:g}-{hi:g} h: deterministic {det[w]:.4f} +- {derr[w]:.4f} ({_grid_text(windows, parts, w)}), "
                     f"frozen {fw[w, 0]:.4f} +- {fw[w, 1]:.4f}: {d:+.4f} +- {c:.4f} "
                     f"({'differ' if abs(d) > 3 * c else 'undecided'}, {d / fw[w, 0]:+.1%})")
     return Check(
@@ -88,7 +85,19 @@ def _deeper(ctx: Context) -> Check:
         "h = 200) against the frozen network in each depth window; the two differ where the difference exceeds "
         "3 combined errors, else undecided",
         "; ".join(rows) + f" ({int((~frozen.data['unsettled'].astype(bool)).sum())} settled of {n} frozen samples; "
-        f"the finest solve {sols[(ANGLES_3D[-1], BINS_3D[0])].seconds:.0f} s)")
+        f"the longest solve {max(s.seconds for s in sols.values()):.0f} s; on 97 nodes, docs/physics.md section 9)")
+
+
+def _grid_text(windows: dict, parts: dict, w: int) -> str:
+    """The grids' values in window ``w`` and their extrapolations (:func:`deterministic_estimate`)."""
+    ea, eb, es = parts["angles"][w], parts["bins"][w], parts["step"][w]
+    nodes = ", ".join(f"{windows[(k, BINS_3D[0])][w]:.4f}" for k in ANGLES_3D)
+    bins = ", ".join(f"{windows[(ANGLES_3D[0], b)][w]:.4f}" for b in BINS_3D)
+    steps = ", ".join(f"{windows[(k, BINS_3D[1])][w] - windows[(k, BINS_3D[0])][w]:+.4f}" for k in ANGLES_3D)
+    return (f"nodes {nodes} -> {ea.value:.4f} +- {ea.error:.4f} (order {ea.order:.2f}); bins {bins} -> "
+            f"{eb.value:.4f} +- {eb.error:.4f} (order {eb.order:.2f}); the bins' first step on "
+            f"{', '.join(map(str, ANGLES_3D))} nodes {steps} -> {es.value:+.4f} +- {es.error:.1e} (order "
+            f"{es.order:.2f}), the correction scaled by {parts['scale'][w]:.3f}")
 
 
 def _windows(r) -> list[float]:
@@ -128,25 +137,32 @@ def _against_frozen(frozen, fw, runs, mm, me, h, n) -> Check:
 
 def deterministic_estimate(values: dict) -> tuple[np.ndarray, np.ndarray, dict]:
     """The deterministic solution's windows with the grid's error, from ``values`` {(polar
-    nodes, bins a decade): per-window values}: the polar nodes extrapolated (Richardson,
-    order measured, on the intervals) at 4 bins a decade, plus the force bins' correction
-    extrapolated on the coarsest nodes; the error the two extrapolations' (+) the change of
-    the bins' correction between the coarsest and the finer nodes (how far the two
-    refinements fail to add).  Returns (values, errors, parts)."""
+    nodes, bins a decade): per-window values} on ``GRIDS_3D``.
+
+    The polar nodes are extrapolated (Richardson, order measured, on the intervals) at 4 bins
+    a decade; the force bins' correction is extrapolated on the coarsest nodes and carried to
+    infinitely many nodes by the bins' first step (4 to 8 a decade), which is itself measured
+    on every node count and extrapolated: the bins' error shrinks as the nodes are refined
+    (by about a tenth from 17 nodes to the limit, docs/physics.md section 9), so adding the
+    coarsest nodes' correction would count it too large.  This assumes that the bins' series
+    has one shape at every node count (measured on 33 nodes, section 9).  The error is the
+    three extrapolations' in quadrature.  Returns (values, errors, parts)."""
     ang = [np.asarray(values[(k, BINS_3D[0])]) for k in ANGLES_3D]
     bins = [np.asarray(values[(ANGLES_3D[0], b)]) for b in BINS_3D]
-    both = np.asarray(values[BOTH_3D])
-    out, err, parts = [], [], {"angles": [], "bins": [], "interaction": []}
+    steps = [np.asarray(values[(k, BINS_3D[1])]) - np.asarray(values[(k, BINS_3D[0])]) for k in ANGLES_3D]
+    out, err, parts = [], [], {"angles": [], "bins": [], "step": [], "scale": []}
     for w in range(ang[0].size):
         ea = extrapolate([a[w] for a in ang], [k - 1 for k in ANGLES_3D])
         eb = extrapolate([b[w] for b in bins], list(BINS_3D))
-        corr = eb.value - bins[0][w]
-        inter = (both[w] - values[(BOTH_3D[0], BINS_3D[0])][w]) - (bins[1][w] - bins[0][w])
-        out.append(ea.value + corr)
-        err.append(math.hypot(ea.error, eb.error, inter))
+        es = extrapolate([d[w] for d in steps], [k - 1 for k in ANGLES_3D])
+        corr, first = eb.value - bins[0][w], steps[0][w]
+        scale = es.value / first   # the bins' error in the nodes' limit over that on the coarsest nodes
+        out.append(ea.value + scale * corr)
+        err.append(math.hypot(ea.error, scale * eb.error, corr * es.error / first))
         parts["angles"].append(ea)
         parts["bins"].append(eb)
-        parts["interaction"].append(inter)
+        parts["step"].append(es)
+        parts["scale"].append(scale)
     return np.array(out), np.array(err), parts
 
 
@@ -155,7 +171,7 @@ def _solved(ctx: Context, scene) -> tuple[dict, dict]:
     (saved with the session's runs), and their sigma_xx/sigma_zz in each depth window."""
     H = scene.geometry.height
     sols = {}
-    for k, b in sorted({(k, BINS_3D[0]) for k in ANGLES_3D} | {(ANGLES_3D[0], b) for b in BINS_3D} | {BOTH_3D}):
+    for k, b in GRIDS_3D:
         grid = SphereGrid(n_polar=k, per_decade=b)
         sols[(k, b)] = ctx.runs.solved("mean-field-layer-3d", {"scene": scene.to_dict(), "grid": asdict(grid)},
                                        lambda g=grid: solve_scene_3d(scene, g))
@@ -181,7 +197,6 @@ def _deterministic(ctx: Context, runs, mm, me, fw, h) -> list[Check]:
     for w, (lo, hi) in enumerate(fc_check.WINDOWS):
         tot = math.hypot(me[w], derr[w])
         diff = det[w] - mm[w]
-        ea, eb = parts["angles"][w], parts["bins"][w]
         to_frozen = det[w] - fw[w, 0]
         c_frozen = math.hypot(derr[w], fw[w, 1])
         checks.append(Check(
@@ -194,17 +209,15 @@ def _deterministic(ctx: Context, runs, mm, me, fw, h) -> list[Check]:
             f"{SAMPLES_3D} samples each), its error their scatter / sqrt({FIELDS_3D}); the deterministic value "
             "extrapolated in the polar nodes "
             f"({', '.join(map(str, ANGLES_3D))} at {BINS_3D[0]} force bins a decade) plus the force bins' "
-            f"correction ({', '.join(map(str, BINS_3D))} a decade on {ANGLES_3D[0]} nodes), its error the two "
-            f"extrapolations' (+) the change of the bins' correction on {BOTH_3D[0]} nodes",
+            f"correction ({', '.join(map(str, BINS_3D))} a decade on {ANGLES_3D[0]} nodes) scaled by the bins' "
+            f"first step ({BINS_3D[0]} to {BINS_3D[1]} a decade) extrapolated in the nodes, its error the three "
+            "extrapolations' in quadrature",
             f"deterministic {det[w]:.4f} +- {derr[w]:.4f} against the DSMC's {mm[w]:.4f} +- {me[w]:.4f} (fields: "
             f"{', '.join(f'{v:.4f}' for v in (r[w] for r in map(_windows, runs)))}): difference {diff:+.4f} +- "
             f"{tot:.4f}. Against the frozen network's {fw[w, 0]:.4f} +- {fw[w, 1]:.4f}: {to_frozen:+.4f} +- "
             f"{c_frozen:.4f} ({'differ' if abs(to_frozen) > 3 * c_frozen else 'undecided'}: 3 combined errors). "
-            f"Deterministic: nodes {', '.join(f'{windows[(k, BINS_3D[0])][w]:.4f}' for k in ANGLES_3D)} "
-            f"-> {ea.value:.4f} +- {ea.error:.4f} (order {ea.order:.2f}); bins "
-            f"{', '.join(f'{windows[(ANGLES_3D[0], b)][w]:.4f}' for b in BINS_3D)} -> {eb.value:.4f} +- "
-            f"{eb.error:.4f} (order {eb.order:.2f}); bins' correction on {BOTH_3D[0]} nodes minus on "
-            f"{ANGLES_3D[0]}: {parts['interaction'][w]:+.4f}. Deep layer (0.4-0.95 h): mu {fine.mu[deep].mean():.4f} "
+            f"Deterministic: {_grid_text(windows, parts, w)}. "
+            f"Deep layer (0.4-0.95 h): mu {fine.mu[deep].mean():.4f} "
             f"({ANGLES_3D[-1]} nodes), {finest_bins.mu[deep].mean():.4f} ({BINS_3D[-1]} bins a decade); DSMC "
             f"{np.array2string(mu_dsmc, precision=4)} per field. The DSMC fields' z exchange (zero for a "
             f"self-consistent field) {', '.join(f'{x:+.3f} +- {e:.3f}' for x, e in zip(exch, exch_err))}; the "
