@@ -85,7 +85,8 @@ def _deeper(ctx: Context) -> Check:
         "h = 200) against the frozen network in each depth window; the two differ where the difference exceeds "
         "3 combined errors, else undecided",
         "; ".join(rows) + f" ({int((~frozen.data['unsettled'].astype(bool)).sum())} settled of {n} frozen samples; "
-        f"the longest solve {max(s.seconds for s in sols.values()):.0f} s; on 97 nodes, docs/physics.md section 9)")
+        f"the longest solve {max(s.seconds for s in sols.values()):.0f} s; refined to 97 nodes, the residual is "
+        "decided in two windows: docs/physics.md section 9)")
 
 
 def _grid_text(windows: dict, parts: dict, w: int) -> str:

@@ -3,17 +3,20 @@
 The numbers a kinetic theory with merging has to reproduce, against depth (the depth
 slabs are the rows of ``tallies.field_cells``):
 
-* ``ms_crossing``: chains crossing each slab's mid-plane, per unit width, and
-  ``ms_force``: the force they carry (so the mean force per chain is their ratio);
+* ``ms_crossing``: chains crossing each slab's mid-plane, per unit width (in 3-D per unit
+  area of the plane), and ``ms_force``: the force they carry (so the mean force per chain
+  is their ratio);
 * ``ms_split``, ``ms_merge``: defects in each slab that split (one incoming chain: Psi)
-  and that merge (two or more: Y), per unit area;
+  and that merge (two or more: Y), per unit area (in 3-D per unit volume);
 * ``ms_incoming``: merging defects by their number of incoming chains (2, 3, ..., 7 or more);
 * ``ms_merge_in``, ``ms_merge_out``, ``ms_split_in``: per unit area, the sum of ``|f|``
   reaching the merging defects of each slab, of what leaves them (the resultant), and of
   ``|f|`` reaching the splitting ones (the merging efficiency eta of ``theory.merging`` is
   out / in);
 * ``ms_angle_number``, ``ms_angle_force``: the direction of the chains crossing the
-  mid-depth plane (angle to the vertical in [-pi, pi], 36 bins), by number and by force;
+  mid-depth plane (angle to the vertical in [-pi, pi], 36 bins; in 3-D that of the
+  direction's projection on the x-z plane, as the 3-D mean field bins it), by number and by
+  force;
 * ``ms_bottom_f``: the forces of the chains reaching the bottom, as a histogram of
   log10(f / <f>) in 40 bins over [-6, 2] (the q-model predicts an exponential tail of
   P(f); a power law or a faster fall shows here).
@@ -37,18 +40,23 @@ def sample_stats(chains: np.ndarray, defects: np.ndarray, n_in: np.ndarray, widt
 
     Parameters
     ----------
-    chains : (n, 9) alive chains, columns ``frozen.CHAIN_COLUMNS`` (segments unwrapped)
-    defects : (m, 2) centres;  n_in : (m,) incoming chains per defect
-    width, height : the box (2w, h);  slabs : depth slabs;  bottom_wall : target code of the bottom
+    chains : (n, 9) alive chains, columns ``frozen.CHAIN_COLUMNS`` (segments unwrapped); in
+        3-D (n, 12), columns ``frozen.CHAIN_COLUMNS_3D``
+    defects : (m, D) centres, depth last;  n_in : (m,) incoming chains per defect
+    width, height : the box (2w, h; in 3-D the top is 2w by 2w);  slabs : depth slabs;
+    bottom_wall : target code of the bottom
     """
-    z0, z1 = chains[:, 6], chains[:, 8]
+    dim = 2 if chains.shape[1] == 9 else 3
+    nx, nz, z0, z1 = (3, 4, 6, 8) if dim == 2 else (3, 5, 8, 11)
+    z0, z1 = chains[:, z0], chains[:, z1]
     f = chains[:, 2]
     planes = (np.arange(slabs) + 0.5) * height / slabs
     lo, hi = np.minimum(z0, z1), np.maximum(z0, z1)
     cross = (lo[None, :] < planes[:, None]) & (hi[None, :] >= planes[:, None])
-    out = {"ms_crossing": cross.sum(axis=1) / width, "ms_force": (cross * f).sum(axis=1) / width}
-    iz = np.clip((defects[:, 1] / height * slabs).astype(int), 0, slabs - 1)
-    area = width * height / slabs
+    top = width ** (dim - 1)   # the top's width, or its area in 3-D
+    out = {"ms_crossing": cross.sum(axis=1) / top, "ms_force": (cross * f).sum(axis=1) / top}
+    iz = np.clip((defects[:, -1] / height * slabs).astype(int), 0, slabs - 1)
+    area = top * height / slabs
     out["ms_split"] = np.bincount(iz[n_in == 1], minlength=slabs) / area
     out["ms_merge"] = np.bincount(iz[n_in >= 2], minlength=slabs) / area
     tgt, org = chains[:, 1].astype(np.int64), chains[:, 0].astype(np.int64)
@@ -64,7 +72,7 @@ def sample_stats(chains: np.ndarray, defects: np.ndarray, n_in: np.ndarray, widt
     k = np.clip(n_in[n_in >= 2], 2, MAX_INCOMING) - 2
     out["ms_incoming"] = np.bincount(k, minlength=MAX_INCOMING - 1).astype(float)
     mid = cross[slabs // 2]
-    ang = np.arctan2(chains[mid, 3], chains[mid, 4])
+    ang = np.arctan2(chains[mid, nx], chains[mid, nz])
     edges = np.linspace(-np.pi, np.pi, ANGLE_BINS + 1)
     out["ms_angle_number"] = np.histogram(ang, edges)[0].astype(float)
     out["ms_angle_force"] = np.histogram(ang, edges, weights=f[mid])[0]

@@ -290,9 +290,6 @@ def validate(s: Scene) -> None:
                 _fail(key, value, f"only for a frozen medium (this one is {m.kind}: leave it at {default!r})")
     if t.order_check and m.kind != "frozen":
         _fail("tallies.order_check", True, "only for a frozen medium")
-    if t.merging_stats and g.dim == 3 and m.kind == "frozen":
-        _fail("tallies.merging_stats", True, "false for a 3-D frozen medium (its statistics are those of the 2-D "
-              "network; the 3-D mean field keeps them)")
     if t.merging_stats and m.kind == "annealed":
         _fail("tallies.merging_stats", True, "only for a frozen or mean-field medium (the annealed one does not merge)")
     if t.network and m.kind != "frozen":

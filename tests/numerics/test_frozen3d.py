@@ -139,8 +139,6 @@ def test_the_3d_ledger_closes_and_seeds_repeat():
 def test_3d_frozen_media_refuse_what_they_cannot_do():
     with pytest.raises(SceneError, match=r"medium.defect_density = 0.1 .*volume fraction .*0.384"):
         _frozen3d(["medium.defect_density=0.1"])
-    with pytest.raises(SceneError, match=r"tallies.merging_stats = True .*3-D"):
-        _frozen3d(["tallies.merging_stats=true"])
 
 
 def test_a_3d_box_with_absorbing_sides_books_the_force_on_its_walls():
@@ -157,3 +155,41 @@ def test_a_3d_box_with_absorbing_sides_books_the_force_on_its_walls():
     assert side > 0.05 and walls["bottom"][2] > 0.3
     total = sum(walls[k][2] for k in walls) + sm["dropped_mean_force"][2]
     assert total == pytest.approx(1.0, abs=1e-12)
+
+
+def test_3d_merging_statistics_recount_the_kept_network():
+    # the first sample's network is kept whole: its chains crossing each depth plane, its
+    # splitting and merging defects and the force into and out of the merges, recounted here
+    # by a loop over the chain table, are the tallied statistics of that sample
+    s = _frozen3d(["tallies.merging_stats=true", "tallies.network=true", "tallies.field_cells=[1, 8]"])
+    r = run(s, 2, seed=12)
+    ch, d = r.data["network_chains"], r.data["network_defects"]
+    w2, h, slabs = s.geometry.width ** 2, s.geometry.height, 8
+    planes = (np.arange(slabs) + 0.5) * h / slabs
+    crossing = np.zeros(slabs)
+    for row in ch:
+        z0, z1 = sorted((row[START][2], row[END][2]))
+        crossing += (z0 < planes) & (planes <= z1)
+    np.testing.assert_allclose(r.data["ms_crossing"][0], crossing / w2, rtol=0, atol=1e-12)
+    n_in = np.zeros(len(d), int)
+    f_in, f_out = np.zeros(len(d)), np.zeros(len(d))
+    for row in ch:
+        t, o = int(row[C_TARGET]), int(row[C_ORIGIN])
+        if 0 <= t < len(d):
+            n_in[t] += 1
+            f_in[t] += row[C_FORCE]
+        if 0 <= o < len(d):
+            f_out[o] += row[C_FORCE]
+    iz = np.minimum((d[:, 2] / h * slabs).astype(int), slabs - 1)
+    vol = w2 * h / slabs
+    for key, sel in (("ms_split", n_in == 1), ("ms_merge", n_in >= 2)):
+        np.testing.assert_allclose(r.data[key][0], np.bincount(iz[sel], minlength=slabs) / vol, atol=1e-15)
+    assert (n_in >= 2).sum() > 20   # merges there are, to be recounted
+    merge = n_in >= 2
+    np.testing.assert_allclose(r.data["ms_merge_in"][0], np.bincount(iz[merge], f_in[merge], slabs) / vol, rtol=1e-12)
+    np.testing.assert_allclose(r.data["ms_merge_out"][0], np.bincount(iz[merge], f_out[merge], slabs) / vol,
+                               rtol=1e-12)
+    # a merge's resultant is shorter than the sum of its parts (the triangle inequality), and
+    # every chain crossing the mid-plane is in the angle histogram
+    assert np.all(f_out[merge] <= f_in[merge] * (1 + 1e-12))
+    assert r.data["ms_angle_number"][0].sum() == crossing[slabs // 2]
