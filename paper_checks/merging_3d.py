@@ -34,9 +34,12 @@ from .simulations import Context
 #: (3.2-3.6 combined errors); about 150 s a field on 2 cores
 FIELDS_3D, SAMPLES_3D, MF_SAMPLES_3D, SWEEPS_3D, SEED_3D = 4, 256, 128, 12, 4800
 #: the deterministic grids: polar nodes (their intervals halved twice) at 4 and at 8 force bins a
-#: decade, and force bins a decade (doubled twice) on the coarsest nodes
-ANGLES_3D, BINS_3D = (17, 33, 65), (4, 8, 16)
-GRIDS_3D = tuple(sorted({(k, b) for k in ANGLES_3D for b in BINS_3D[:2]} | {(ANGLES_3D[0], b) for b in BINS_3D}))
+#: decade, force bins a decade (doubled twice) on the coarsest nodes, and the nodes extrapolated
+#: from NODES_3D at 4 bins a decade (97, SphereGrid's most, halves the error of 17, 33, 65 and
+#: decides the network's residual: docs/physics.md section 9; 146 s at h = 200, 386 s at h = 400)
+ANGLES_3D, BINS_3D, NODES_3D = (17, 33, 65), (4, 8, 16), (33, 65, 97)
+GRIDS_3D = tuple(sorted({(k, b) for k in ANGLES_3D for b in BINS_3D[:2]} | {(ANGLES_3D[0], b) for b in BINS_3D}
+                        | {(k, BINS_3D[0]) for k in NODES_3D}))
 
 
 def mean_field_scene3d(h: float):
@@ -85,17 +88,17 @@ def _deeper(ctx: Context) -> Check:
         "h = 200) against the frozen network in each depth window; the two differ where the difference exceeds "
         "3 combined errors, else undecided",
         "; ".join(rows) + f" ({int((~frozen.data['unsettled'].astype(bool)).sum())} settled of {n} frozen samples; "
-        f"the longest solve {max(s.seconds for s in sols.values()):.0f} s; refined to 97 nodes, the residual is "
-        "decided in two windows: docs/physics.md section 9)")
+        f"the longest solve {max(s.seconds for s in sols.values()):.0f} s)")
 
 
 def _grid_text(windows: dict, parts: dict, w: int) -> str:
     """The grids' values in window ``w`` and their extrapolations (:func:`deterministic_estimate`)."""
     ea, eb, es = parts["angles"][w], parts["bins"][w], parts["step"][w]
-    nodes = ", ".join(f"{windows[(k, BINS_3D[0])][w]:.4f}" for k in ANGLES_3D)
+    nodes = ", ".join(f"{windows[(k, BINS_3D[0])][w]:.4f}" for k in NODES_3D)
     bins = ", ".join(f"{windows[(ANGLES_3D[0], b)][w]:.4f}" for b in BINS_3D)
     steps = ", ".join(f"{windows[(k, BINS_3D[1])][w] - windows[(k, BINS_3D[0])][w]:+.4f}" for k in ANGLES_3D)
-    return (f"nodes {nodes} -> {ea.value:.4f} +- {ea.error:.4f} (order {ea.order:.2f}); bins {bins} -> "
+    return (f"nodes {', '.join(map(str, NODES_3D))}: {nodes} -> {ea.value:.4f} +- {ea.error:.4f} (order "
+            f"{ea.order:.2f}); bins {bins} -> "
             f"{eb.value:.4f} +- {eb.error:.4f} (order {eb.order:.2f}); the bins' first step on "
             f"{', '.join(map(str, ANGLES_3D))} nodes {steps} -> {es.value:+.4f} +- {es.error:.1e} (order "
             f"{es.order:.2f}), the correction scaled by {parts['scale'][w]:.3f}")
@@ -140,20 +143,20 @@ def deterministic_estimate(values: dict) -> tuple[np.ndarray, np.ndarray, dict]:
     """The deterministic solution's windows with the grid's error, from ``values`` {(polar
     nodes, bins a decade): per-window values} on ``GRIDS_3D``.
 
-    The polar nodes are extrapolated (Richardson, order measured, on the intervals) at 4 bins
-    a decade; the force bins' correction is extrapolated on the coarsest nodes and carried to
+    The polar nodes (``NODES_3D``) are extrapolated (Richardson, order measured, on the
+    intervals) at 4 bins a decade; the force bins' correction is extrapolated on the coarsest nodes and carried to
     infinitely many nodes by the bins' first step (4 to 8 a decade), which is itself measured
     on every node count and extrapolated: the bins' error shrinks as the nodes are refined
     (by about a tenth from 17 nodes to the limit, docs/physics.md section 9), so adding the
     coarsest nodes' correction would count it too large.  This assumes that the bins' series
     has one shape at every node count (measured on 33 nodes, section 9).  The error is the
     three extrapolations' in quadrature.  Returns (values, errors, parts)."""
-    ang = [np.asarray(values[(k, BINS_3D[0])]) for k in ANGLES_3D]
+    ang = [np.asarray(values[(k, BINS_3D[0])]) for k in NODES_3D]
     bins = [np.asarray(values[(ANGLES_3D[0], b)]) for b in BINS_3D]
     steps = [np.asarray(values[(k, BINS_3D[1])]) - np.asarray(values[(k, BINS_3D[0])]) for k in ANGLES_3D]
     out, err, parts = [], [], {"angles": [], "bins": [], "step": [], "scale": []}
     for w in range(ang[0].size):
-        ea = extrapolate([a[w] for a in ang], [k - 1 for k in ANGLES_3D])
+        ea = extrapolate([a[w] for a in ang], [k - 1 for k in NODES_3D])
         eb = extrapolate([b[w] for b in bins], list(BINS_3D))
         es = extrapolate([d[w] for d in steps], [k - 1 for k in ANGLES_3D])
         corr, first = eb.value - bins[0][w], steps[0][w]
@@ -187,7 +190,7 @@ def _deterministic(ctx: Context, runs, mm, me, fw, h) -> list[Check]:
     H = scene.geometry.height
     sols, windows = _solved(ctx, scene)
     det, derr, parts = deterministic_estimate(windows)
-    fine = sols[(ANGLES_3D[-1], BINS_3D[0])]
+    fine = sols[(NODES_3D[-1], BINS_3D[0])]
     finest_bins = sols[(ANGLES_3D[0], BINS_3D[-1])]
     deep = (fine.z > 0.4 * H) & (fine.z < 0.95 * H)
     exch = np.array([r.summary()["exchange_mean"][-1] for r in runs])
@@ -209,7 +212,7 @@ def _deterministic(ctx: Context, runs, mm, me, fw, h) -> list[Check]:
             f"independent fields ({MF_SAMPLES_3D} samples a row measurement in {SWEEPS_3D} sweeps, "
             f"{SAMPLES_3D} samples each), its error their scatter / sqrt({FIELDS_3D}); the deterministic value "
             "extrapolated in the polar nodes "
-            f"({', '.join(map(str, ANGLES_3D))} at {BINS_3D[0]} force bins a decade) plus the force bins' "
+            f"({', '.join(map(str, NODES_3D))} at {BINS_3D[0]} force bins a decade) plus the force bins' "
             f"correction ({', '.join(map(str, BINS_3D))} a decade on {ANGLES_3D[0]} nodes) scaled by the bins' "
             f"first step ({BINS_3D[0]} to {BINS_3D[1]} a decade) extrapolated in the nodes, its error the three "
             "extrapolations' in quadrature",
@@ -219,10 +222,10 @@ def _deterministic(ctx: Context, runs, mm, me, fw, h) -> list[Check]:
             f"{c_frozen:.4f} ({'differ' if abs(to_frozen) > 3 * c_frozen else 'undecided'}: 3 combined errors). "
             f"Deterministic: {_grid_text(windows, parts, w)}. "
             f"Deep layer (0.4-0.95 h): mu {fine.mu[deep].mean():.4f} "
-            f"({ANGLES_3D[-1]} nodes), {finest_bins.mu[deep].mean():.4f} ({BINS_3D[-1]} bins a decade); DSMC "
+            f"({NODES_3D[-1]} nodes), {finest_bins.mu[deep].mean():.4f} ({BINS_3D[-1]} bins a decade); DSMC "
             f"{np.array2string(mu_dsmc, precision=4)} per field. The DSMC fields' z exchange (zero for a "
             f"self-consistent field) {', '.join(f'{x:+.3f} +- {e:.3f}' for x, e in zip(exch, exch_err))}; the "
-            f"deterministic passes {fine.passes} ({fine.seconds:.0f} s on {ANGLES_3D[-1]} nodes), forces leaving "
+            f"deterministic passes {fine.passes} ({fine.seconds:.0f} s on {NODES_3D[-1]} nodes), forces leaving "
             f"per unit load: bottom {fine.bottom_integral:.4f}, top {fine.top_force:+.1e}, dropped "
             f"{fine.dropped_force:.4f} (the rest is the grid's loss)", derived=""))
     return checks

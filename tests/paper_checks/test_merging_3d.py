@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from chainsplit.paper_checks.merging_3d import ANGLES_3D, BINS_3D, GRIDS_3D, deterministic_estimate
+from chainsplit.paper_checks.merging_3d import ANGLES_3D, BINS_3D, GRIDS_3D, NODES_3D, deterministic_estimate
 
 V_INF = np.array([0.06, 0.066, 0.0707])
 
@@ -16,7 +16,8 @@ def grid_values(A, p, B, q, C):
 
 def test_the_grids_are_the_nodes_at_two_bin_counts_and_the_bins_on_the_coarsest_nodes():
     assert set(GRIDS_3D) == ({(k, b) for k in ANGLES_3D for b in BINS_3D[:2]}
-                             | {(ANGLES_3D[0], b) for b in BINS_3D})
+                             | {(ANGLES_3D[0], b) for b in BINS_3D} | {(k, BINS_3D[0]) for k in NODES_3D})
+    assert NODES_3D[-1] == 97 and len(GRIDS_3D) == 8
 
 
 def test_refinements_that_add_are_extrapolated_to_their_common_limit():
