@@ -798,8 +798,9 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
             tally.track(np.full(live.shape[0], k), live[:, start], live[:, dirs], live[:, C_FORCE], ell, rng)
         tally.n_events[k] = events
         if stats is not None:
-            one = network_stats.sample_stats(ch, defects, net._state.n_in, scene.geometry.width, box.height,
-                                             scene.tallies.field_cells[1], -1 - BOTTOM)
+            one = network_stats.sample_stats(ch, chain_columns(box.dim), defects, net._state.n_in,
+                                             scene.geometry.width, box.height, scene.tallies.field_cells[1],
+                                             -1 - BOTTOM)
             for key in stats:
                 stats[key].append(one[key])
         if scene.tallies.network and k == 0:

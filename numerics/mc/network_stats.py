@@ -34,22 +34,21 @@ KEYS = ("ms_crossing", "ms_force", "ms_split", "ms_merge", "ms_incoming", "ms_an
         "ms_bottom_f", "ms_merge_in", "ms_merge_out", "ms_split_in")
 
 
-def sample_stats(chains: np.ndarray, defects: np.ndarray, n_in: np.ndarray, width: float, height: float,
-                 slabs: int, bottom_wall: int) -> dict:
+def sample_stats(chains: np.ndarray, columns: tuple[str, ...], defects: np.ndarray, n_in: np.ndarray, width: float,
+                 height: float, slabs: int, bottom_wall: int) -> dict:
     """One sample's statistics (see the module docstring).
 
     Parameters
     ----------
-    chains : (n, 9) alive chains, columns ``frozen.CHAIN_COLUMNS`` (segments unwrapped); in
-        3-D (n, 12), columns ``frozen.CHAIN_COLUMNS_3D``
+    chains : alive chains, one row each (segments unwrapped);  columns : their names
+        (``frozen.chain_columns``: origin, target, force, the direction, start and end, depth last)
     defects : (m, D) centres, depth last;  n_in : (m,) incoming chains per defect
     width, height : the box (2w, h; in 3-D the top is 2w by 2w);  slabs : depth slabs;
     bottom_wall : target code of the bottom
     """
-    dim = 2 if chains.shape[1] == 9 else 3
-    nx, nz, z0, z1 = (3, 4, 6, 8) if dim == 2 else (3, 5, 8, 11)
-    z0, z1 = chains[:, z0], chains[:, z1]
-    f = chains[:, 2]
+    col = {name: chains[:, i] for i, name in enumerate(columns)}
+    dim = defects.shape[1]
+    z0, z1, f = col["z0"], col["z1"], col["force"]
     planes = (np.arange(slabs) + 0.5) * height / slabs
     lo, hi = np.minimum(z0, z1), np.maximum(z0, z1)
     cross = (lo[None, :] < planes[:, None]) & (hi[None, :] >= planes[:, None])
@@ -59,7 +58,7 @@ def sample_stats(chains: np.ndarray, defects: np.ndarray, n_in: np.ndarray, widt
     area = top * height / slabs
     out["ms_split"] = np.bincount(iz[n_in == 1], minlength=slabs) / area
     out["ms_merge"] = np.bincount(iz[n_in >= 2], minlength=slabs) / area
-    tgt, org = chains[:, 1].astype(np.int64), chains[:, 0].astype(np.int64)
+    tgt, org = col["target"].astype(np.int64), col["origin"].astype(np.int64)
     m = defects.shape[0]
     on_defect = (tgt >= 0) & (tgt < m)
     from_defect = (org >= 0) & (org < m)
@@ -72,11 +71,11 @@ def sample_stats(chains: np.ndarray, defects: np.ndarray, n_in: np.ndarray, widt
     k = np.clip(n_in[n_in >= 2], 2, MAX_INCOMING) - 2
     out["ms_incoming"] = np.bincount(k, minlength=MAX_INCOMING - 1).astype(float)
     mid = cross[slabs // 2]
-    ang = np.arctan2(chains[mid, nx], chains[mid, nz])
+    ang = np.arctan2(col["nx"][mid], col["nz"][mid])
     edges = np.linspace(-np.pi, np.pi, ANGLE_BINS + 1)
     out["ms_angle_number"] = np.histogram(ang, edges)[0].astype(float)
     out["ms_angle_force"] = np.histogram(ang, edges, weights=f[mid])[0]
-    out["ms_bottom_f"] = bottom_force_histogram(f[chains[:, 1] == bottom_wall])
+    out["ms_bottom_f"] = bottom_force_histogram(f[col["target"] == bottom_wall])
     return out
 
 
