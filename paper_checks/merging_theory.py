@@ -211,7 +211,7 @@ def run(ctx: Context) -> list[Check]:
 
     checks += _deterministic(ctx, quick)
     if not quick:   # full run only: even the coarsest grid would add about 10 s to the quick minute
-        checks.append(_modes(ctx))
+        checks += [_modes(ctx), _overload(ctx)]
     _figure(ctx, fd, mf.data, exact.data, rho, lam, derived, n_frozen, n_mf)
     for c in checks:
         c.figures = [ctx.out / "merging_theory.png"]
@@ -221,15 +221,27 @@ def run(ctx: Context) -> list[Check]:
 #: the grid of the hydrodynamic modes (full run only): 31 angles and 4 force bins a decade (the
 #: Jacobian is 1240 evaluations of a cell's births: about a minute)
 MODES_GRID = (31, 4)
+#: the wavenumbers of the overload's whole response: 12 Gauss-Legendre panels on [0, 2] / lam (8
+#: nodes each; [0, 3] on 24 panels moves the split depth by 0.02 lam for a chain one force bin
+#: lighter than the load's and by 0.11 lam for the state source, measured on 31 x 4)
+OVERLOAD_K = (2.0, 12)
 
 
 def _modes_record(grid) -> dict:
     from chainsplit.numerics.transport import merging_modes as mm
+    from chainsplit.numerics.transport import merging_overload as mo
     from chainsplit.numerics.transport.merging import MergeGrid
     st = mm.uniform_state_scene(mean_field_scene(1e-5, 256), MergeGrid(*grid))
-    m = mm.modes(st)
+    J = mm.jacobian(st)
+    m = mm.modes(st, J)
+    ov = mo.overload(st, J, "chain", kmax=OVERLOAD_K[0], panels=OVERLOAD_K[1])
+    z0, v0 = ov.delay()
     return {"state": {"mu": st.mu, "K": st.K, "kept": st.kept, "free": st.free, "split": st.split,
-                      "merge": st.merge, "iterations": st.iterations, "seconds": st.seconds}, "modes": m.summary()}
+                      "merge": st.merge, "iterations": st.iterations, "seconds": st.seconds}, "modes": m.summary(),
+            "overload": {"split": ov.split_depth(), "split_half": ov.split_depth(smooth=0.5),
+                         "split_two": ov.split_depth(smooth=2.0), "z0": z0, "V0": v0, "I1": ov.I1, "M1": ov.M1,
+                         "ratio": ov.ratio, "predicted": ov.predicted_split(m.c, m.D_h), "seconds": ov.seconds,
+                         "well_posed": ov.decaying == ov.downward}}
 
 
 def _modes(ctx: Context) -> Check:
@@ -238,8 +250,8 @@ def _modes(ctx: Context) -> Check:
     first order (``theory.merging_hydro``: c = sqrt(K))."""
     from chainsplit.theory import merging_hydro
     grid = MODES_GRID
-    rec = ctx.runs.solved("mean-field-modes", {"grid": list(grid), "law": LAW, "theta": THETA},
-                          lambda: _modes_record(grid))
+    rec = ctx.runs.solved("mean-field-modes", {"grid": list(grid), "law": LAW, "theta": THETA,
+                                               "overload_k": list(OVERLOAD_K)}, lambda: _modes_record(grid))
     st, m = rec["state"], rec["modes"]
     lam = mean_field_scene(1e-5, 256).mean_free_path
     dev = m["c_over_sqrt_K"] - 1
@@ -253,11 +265,37 @@ def _modes(ctx: Context) -> Check:
         f"free/split/merge {st['free']:.4f}/{st['split']:.4f}/{st['merge']:.4f}, K = sigma_xx/sigma_zz "
         f"{st['K']:.5f}, sqrt(K) {m['sqrt_K']:.5f}; modes: c {m['c']:.5f}, D_h {m['D_h_lambda']:.3f} lambda, "
         f"k = 0 rates {m['s0'][0]:+.5f} and {m['s0'][1]:+.5f} per lambda (the grid's conservation error and the "
-        f"cutoff's leak), slowest other |s| {m['slowest_other_rate']:.4f} per lambda; a small point overload on a "
-        f"loaded layer has one peak down to z* = 2 D_h / c^2 = {m['z_star_lambda']:.1f} lambda "
-        f"({m['z_star_lambda'] * lam:.0f} a) and two deeper. Hyperbolic at large scale: the point load on an empty "
+        f"cutoff's leak), slowest other |s| {m['slowest_other_rate']:.4f} per lambda; two Gaussians of these modes "
+        f"alone part at z* = 2 D_h / c^2 = {m['z_star_lambda']:.1f} lambda ({m['z_star_lambda'] * lam:.0f} a); a "
+        f"real overload's peaks part deeper (next row). Hyperbolic at large scale: the point load on an empty "
         f"layer is not such an overload (docs/physics.md section 9)",
         derived=f"c = sqrt(K) = {m['sqrt_K']:.5f} (merging_hydro.dispersion: s = {merging_hydro.dispersion(2)[1]})")
+
+
+def _overload(ctx: Context) -> Check:
+    """Where a point overload's two peaks part: the linearized equation's whole response
+    (``numerics.transport.merging_overload``) against z* = 2 D_h / c^2 and against the crossover
+    delayed by the source's relaxation (``theory.merging_hydro.relaxation_delay``)."""
+    grid = MODES_GRID
+    rec = ctx.runs.solved("mean-field-modes", {"grid": list(grid), "law": LAW, "theta": THETA,
+                                               "overload_k": list(OVERLOAD_K)}, lambda: _modes_record(grid))
+    m, ov = rec["modes"], rec["overload"]
+    return Check(
+        "merging theory, large-scale limit: the depth where a point overload on a loaded layer parts into two peaks",
+        "(this package's theory: two Gaussians at +-c (z - z0), variance 2 D_h z + V0, part at the delayed crossover; "
+        "z* = 2 D_h / c^2 without delay)", "", ov["split"], "", "MEASURED",
+        "measured: the depth (lambda) where the linearized equation's whole response to one more vertical chain of "
+        "the load's force, "
+        "seen through a Gaussian of 1 lambda, turns from a maximum at x = 0 into a minimum; set beside z* and the "
+        "delayed crossover, whose distance from it is the two-mode picture's error",
+        f"grid {grid[0]} x {grid[1]}; split at {ov['split']:.2f} lambda ({ov['split_half']:.2f} seen through 0.5 "
+        f"lambda, {ov['split_two']:.2f} through 2); z* = {m['z_star_lambda']:.2f} lambda; the source's lateral-stress "
+        f"deficit (k = 0, against the slow mode's ratio {ov['ratio']:.5f}): I1 = {ov['I1']:.4f} lambda, "
+        f"M1 = {ov['M1']:.3f} lambda^2, so z0 = {ov['z0']:.2f} lambda and V0 = {ov['V0']:.2f} lambda^2; the delayed "
+        f"crossover {ov['predicted']:.2f} lambda, {ov['split'] - ov['predicted']:+.2f} lambda from the split (the "
+        f"modes' dispersion beyond k^2 and the transient at k > 0, which the delay leaves out). "
+        f"Problem well posed (decaying modes = downward bins): {ov['well_posed']}; {ov['seconds']:.0f} s",
+        derived=f"z* = {m['z_star_lambda']:.2f} lambda, delayed crossover {ov['predicted']:.2f} lambda")
 
 
 #: the width of the response under a point load in Figure 5's box: the frozen network's

@@ -335,12 +335,32 @@ def _merging_hydro_steps() -> list[Step]:
              r"\varphi/2$ with the major axis: their squared slope $c^2 = \tan^2(\pi/4 - \varphi/2)$, from "
              r"$\tan(\varphi/2)$, is",
              sp.Symbol("c", positive=True) ** 2, fa["slope_squared"]),
+        Step("hydro_no_point_solution", r"About a point, the local uniform state whose axis makes the angle $\psi$ "
+             r"with the radius has the hoop stress below, at least $K p$. A scale-free response to a point load on a "
+             r"surface free of traction has $\sigma_{\theta\theta} = 0$ at every angle (steps scale_free_*), so "
+             r"with $K > 0$ the Euler limit has no point-load solution on an empty layer: that response keeps the "
+             r"length $\lambda$ at every depth.", sp.Symbol("sigma_thetatheta") / sp.Symbol("p"),
+             h.hoop_stress()[0]),
         Step("hydro_overload", r"The next order broadens each mode: $s = \pm i c k - D_h k^2$ ($c$ and $D_h$ "
              r"measured on the linearized kinetic operator, numerics.transport.merging_modes; the first order says "
              r"$c = \sqrt{K}$). A unit point overload on a loaded layer then spreads as two Gaussians at $x = \pm "
              r"c z$ of variance $2 D_h z$:", sp.Function("G")(h.x, h.z), h.overload_profile()),
         Step("hydro_crossover", r"One peak at $x = 0$ above the depth where its curvature there changes sign, two "
              r"below it:", sp.Symbol("z_star"), h.crossover_depth()),
+        Step("hydro_delay", r"That overload is in local equilibrium from the start. One that is not (a single "
+             r"chain: $\sigma_{xx} = 0$ where the state has $K \sigma_{zz}$) relaxes a lateral-stress deficit "
+             r"$\Delta = c^2 \sigma_{zz} - \sigma_{xx}$ over a few $\lambda$. Force balance is exact, "
+             r"$\partial_z^2 \sigma_{zz} = \partial_x^2 \sigma_{xx}$, so each mode obeys $\hat\sigma'' + c^2 k^2 "
+             r"\hat\sigma = k^2 \hat\Delta$ from $\hat\sigma(0) = 1$, $\hat\sigma'(0) = 0$. Beyond the "
+             r"relaxation, to first order in $k$ of each coefficient ($I_1 = \int_0^\infty \Delta\,dz$, "
+             r"$M_1 = \int_0^\infty z \Delta\,dz$):", sp.Symbol("sigma_hat"), h.relaxation_delay()["far"]),
+        Step("hydro_delay_match", r"Matched to $e^{-k^2 V_0/2} \cos(c k (z - z_0))$: the peaks lag $\pm c z$ by "
+             r"$z_0$ and start with variance $V_0$ $(z_0, V_0)$:", sp.Tuple(h.z0, h.V0),
+             sp.Tuple(h.relaxation_delay()["z0"], h.relaxation_delay()["V0"])),
+        Step("hydro_delay_crossover", r"The centre of $\tfrac12[N(x; c(z - z_0), 2 D_h z + V_0) + N(x; -c(z - z_0), "
+             r"2 D_h z + V_0)]$ turns from a maximum into a minimum at (measured against the linearized equation's "
+             r"whole response, numerics.transport.merging_overload):", sp.Symbol("z_split"),
+             h.delayed_crossover_depth()),
     ]
 
 

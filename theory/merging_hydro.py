@@ -33,6 +33,14 @@ are properties of the kinetic operator and are measured on it
 they imply: a small point overload on a loaded layer gives two Gaussian peaks at
 ``x = +-c z`` of variance ``2 D_h z``, which are one peak above the depth ``z* = 2 D_h / c^2``
 and two below it.
+
+That takes the overload to be in local equilibrium from the start.  One that is not (a
+single chain has sigma_xx = 0 where the state has K sigma_zz) relaxes its lateral-stress
+deficit Delta over a few lam; force balance, which is exact, turns the deficit's integral
+I1 and first moment M1 into a delay of the peaks, ``z0 = I1 / c^2``, and a variance at the
+source, ``V0 = 2 M1 - I1^2 / c^2`` (``relaxation_delay``), and the centre parts where
+``c^2 (z - z0)^2 = 2 D_h z + V0`` (``delayed_crossover_depth``).  The linearized kinetic
+equation's whole response is computed in ``numerics.transport.merging_overload``.
 """
 from __future__ import annotations
 
@@ -40,8 +48,9 @@ from functools import lru_cache
 
 import sympy as sp
 
-__all__ = ["K", "p", "k", "s", "c", "Dh", "family_stress", "linear_stress", "dispersion", "wave_equation",
-           "friction_angle", "overload_profile", "crossover_depth"]
+__all__ = ["K", "p", "k", "s", "c", "Dh", "z0", "V0", "I1", "M1", "family_stress", "linear_stress", "dispersion",
+           "wave_equation", "friction_angle", "hoop_stress", "overload_profile", "crossover_depth",
+           "relaxation_delay", "delayed_profile", "delayed_crossover_depth"]
 
 K = sp.Symbol("K", positive=True)        # sigma_perp / sigma_par of the uniform state, in (0, 1)
 p = sp.Symbol("p", positive=True)        # the uniform state's flux along its axis
@@ -50,6 +59,10 @@ s = sp.Symbol("s")                       # growth rate with depth of a mode exp(
 c = sp.Symbol("c", positive=True)        # characteristic slope |dx/dz|
 Dh = sp.Symbol("D_h", positive=True)     # the modes' diffusive broadening (length)
 x, z = sp.Symbol("x", real=True), sp.Symbol("z", positive=True)
+z0 = sp.Symbol("z_0", real=True)         # the peaks' delay behind +-c z (length)
+V0 = sp.Symbol("V_0", real=True)         # their variance at the source, beyond 2 D_h z (length^2)
+I1 = sp.Symbol("I_1", real=True)         # int_0^oo Delta dz: the lateral-stress deficit's integral
+M1 = sp.Symbol("M_1", real=True)         # int_0^oo z Delta dz: its first moment
 
 
 def _axis(dim: int) -> tuple[sp.Matrix, tuple]:
@@ -127,15 +140,38 @@ def friction_angle() -> dict:
 
 
 @lru_cache(maxsize=None)
+def hoop_stress() -> tuple[sp.Expr, sp.Symbol]:
+    """``(sigma_thetatheta / p, psi)``: the hoop stress about a point of the local uniform state
+    whose axis makes the angle ``psi`` with the radius, ``K + (1 - K) sin^2 psi``, at least K.
+
+    So the Euler limit has no point-load solution on an empty layer: a scale-free response
+    with a surface free of traction has ``sigma_thetatheta = 0`` at every angle
+    (``scale_free``), and here that needs p = 0 wherever K > 0."""
+    psi = sp.Symbol("psi", real=True)
+    sig, phis = family_stress(2)
+    # in the polar frame (r, theta) at the point, with the radius as the last axis: the axis e
+    # tilted by tan(psi) toward theta-hat
+    hoop = sp.expand(sp.trigsimp(sp.expand(sig[0, 0].subs(phis[0], sp.tan(psi)) / p)))
+    hoop = sp.expand(hoop.subs(sp.cos(psi) ** 2, 1 - sp.sin(psi) ** 2))
+    return sp.collect(hoop, sp.sin(psi) ** 2), psi
+
+
+def _two_peaks(mean: sp.Expr, var: sp.Expr) -> sp.Expr:
+    """The inverse Fourier transform in x of ``cos(kappa mean) exp(-kappa^2 var / 2)``: two
+    Gaussians at ``+-mean`` of variance ``var``, each of weight 1/2."""
+    kk = sp.Symbol("kappa", real=True)
+    m, v = sp.Symbol("m", real=True), sp.Symbol("v", positive=True)
+    peak = sp.integrate(sp.exp(-kk ** 2 * v / 2) * sp.exp(sp.I * kk * (x - m)), (kk, -sp.oo, sp.oo)) / (2 * sp.pi)
+    peak = sp.simplify(peak)
+    return sp.simplify((peak + peak.subs(m, -m)) / 2).subs({m: mean, v: var})
+
+
+@lru_cache(maxsize=None)
 def overload_profile() -> sp.Expr:
     """The vertical stress under a unit point overload at depth z from the modes
     ``s = +-i c k - D_h k^2``: the inverse Fourier transform of ``cos(c k z) exp(-D_h k^2 z)``
     (each of the two travelling modes carries half the vertical force)."""
-    kk = sp.Symbol("kappa", real=True)
-    half = sp.exp(-Dh * kk ** 2 * z)
-    peak = sp.integrate(half * sp.exp(sp.I * kk * (x - c * z)), (kk, -sp.oo, sp.oo)) / (2 * sp.pi)
-    peak = sp.simplify(peak)
-    return sp.simplify((peak + peak.subs(c, -c)) / 2)
+    return _two_peaks(c * z, 2 * Dh * z)
 
 
 @lru_cache(maxsize=None)
@@ -144,3 +180,59 @@ def crossover_depth() -> sp.Expr:
     has two: where its curvature at x = 0 changes sign."""
     curv = sp.simplify(sp.diff(overload_profile(), x, 2).subs(x, 0))
     return sp.solve(sp.simplify(curv * sp.exp(c ** 2 * z / (4 * Dh))), z)[0]
+
+
+@lru_cache(maxsize=None)
+def relaxation_delay() -> dict:
+    """What an overload out of local equilibrium does to the two peaks: their delay ``z0``
+    behind ``+-c z`` and their extra variance ``V0``, from the lateral-stress deficit
+    ``Delta = c^2 sigma_zz - sigma_xx`` it relaxes (``I1`` its integral over depth, ``M1`` its
+    first moment).
+
+    Force balance is exact: ``d_z^2 sigma_zz = d_x^2 sigma_xx``.  With ``sigma_xx = c^2
+    sigma_zz - Delta`` a Fourier mode obeys ``sigma'' + c^2 k^2 sigma = k^2 Delta(z)``, from
+    ``sigma(0) = 1, sigma'(0) = 0`` (no shear at the source).  Beyond the relaxation (Delta
+    gone) variation of constants gives ``cos(c k z) + (k / c) int sin(c k (z - z')) Delta(z')
+    dz'``; to the first order in k of each coefficient that is ``cos(c k z) (1 - k^2 M1) +
+    sin(c k z) k I1 / c``, matched here to ``exp(-k^2 V0 / 2) cos(c k (z - z0))``.  Returns
+    ``{"far": the far-field transform, "z0": ..., "V0": ...}``."""
+    zp = sp.Symbol("zp", positive=True)
+    eps = sp.Symbol("epsilon", positive=True)      # bookkeeping of the order in k
+    ke = eps * k
+    # sin(c k (z - z')) expanded about z' = 0 to first order in k z' (the deficit lives at
+    # depths small against 1 / (c k)): a + b z', so the integral is a I1 + b M1
+    kernel = sp.expand(sp.expand_trig(sp.sin(c * ke * z - c * ke * zp)))
+    kernel = sp.expand(kernel.subs({sp.cos(c * ke * zp): 1, sp.sin(c * ke * zp): c * ke * zp}))
+    poly = sp.Poly(kernel, zp)
+    a, b = poly.coeff_monomial(1), poly.coeff_monomial(zp)
+    far = sp.cos(c * ke * z) + (ke / c) * (a * I1 + b * M1)
+    cos_t, sin_t = sp.cos(c * ke * z), sp.sin(c * ke * z)
+    # exp(-k^2 V0 / 2) cos(c k (z - z0)), the cosine of the difference written out
+    tgt = sp.exp(-ke ** 2 * V0 / 2) * (cos_t * sp.cos(c * ke * z0) + sin_t * sp.sin(c * ke * z0))
+    # coefficients of cos(c k z) and sin(c k z), to first order in k of each
+    eqs = []
+    for basis, order in ((cos_t, 3), (sin_t, 2)):
+        lhs = sp.series(sp.expand(far).coeff(basis), eps, 0, order).removeO()
+        rhs = sp.series(sp.expand(tgt).coeff(basis), eps, 0, order).removeO()
+        eqs += [sp.expand(lhs - rhs).coeff(eps, j) for j in range(order)]
+    sol = sp.solve([e for e in eqs if e != 0], [z0, V0], dict=True)[0]
+    return {"far": far.subs(eps, 1), "z0": sp.simplify(sol[z0]), "V0": sp.simplify(sol[V0])}
+
+
+@lru_cache(maxsize=None)
+def delayed_profile() -> sp.Expr:
+    """``overload_profile`` for an overload that relaxes first: two Gaussians at
+    ``+-c (z - z0)`` of variance ``2 D_h z + V0`` (``relaxation_delay``)."""
+    return _two_peaks(c * (z - z0), 2 * Dh * z + V0)
+
+
+@lru_cache(maxsize=None)
+def delayed_crossover_depth() -> sp.Expr:
+    """The depth at which ``delayed_profile``'s centre turns from a maximum into a minimum:
+    the larger root of ``c^2 (z - z0)^2 = 2 D_h z + V0`` (for z0 = V0 = 0 it is z*)."""
+    curv = sp.diff(delayed_profile(), x, 2).subs(x, 0)
+    zz = sp.Symbol("zeta", positive=True)
+    # the curvature's sign is that of m^2 - v at x = 0: take its numerator
+    num = sp.numer(sp.together(sp.simplify(curv * sp.exp(c ** 2 * (z - z0) ** 2 / (2 * (2 * Dh * z + V0))))))
+    roots = sp.solve(sp.expand(num.subs(z, zz)), zz)
+    return max(roots, key=lambda r: r.subs({c: 1, Dh: 1, z0: 3, V0: 1}).evalf())

@@ -59,7 +59,8 @@ class UniformState:
     (angles x force bins; its sum is mu), ``mu``, ``K`` = sigma_xx / sigma_zz, ``kept`` the
     fraction of the vertical flux kept per generation of births (1 - the cutoff's leak),
     ``free``/``split``/``merge`` fractions of the defects, ``iterations``, ``change`` (the
-    last relative L1 change), ``seconds``; ``births`` the births function it balances."""
+    last relative L1 change), ``seconds``; ``births`` the births function it balances;
+    ``load_bin`` the force bin whose centre is the load's chain force."""
 
     theta: np.ndarray
     f: np.ndarray
@@ -73,6 +74,7 @@ class UniformState:
     change: float
     seconds: float
     births: object = field(repr=False, default=None)
+    load_bin: int = -1
 
     @property
     def free(self) -> float:
@@ -160,7 +162,7 @@ def uniform_state(law, theta_max: float, cutoff: float, chain_force: float, flux
         raise RuntimeError(f"the uniform state did not converge: change {change:.3g} after {max_iter} iterations")
     return UniformState(theta=theta, f=f, A=A, mu=float(A.sum()), K=_flux(A, theta, f, "xx") / _flux(A, theta, f),
                         kept=kept, split=sp_, merge=mg, iterations=it, change=change,
-                        seconds=time.perf_counter() - t0, births=births)
+                        seconds=time.perf_counter() - t0, births=births, load_bin=int(j0))
 
 
 def uniform_state_scene(scene, grid: MergeGrid = MergeGrid(), **kw) -> UniformState:

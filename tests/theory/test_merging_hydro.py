@@ -94,3 +94,19 @@ def test_crossover_depth_separates_one_peak_from_two():
         e = 1e-3
         curvature = (g(e) - 2 * g(0.0) + g(-e)) / e ** 2
         assert math.copysign(1, curvature) == sign    # a maximum above z*, a minimum below
+
+
+def test_hoop_stress_of_the_local_state_is_at_least_k():
+    """theta-hat . sigma . theta-hat of the state turned numerically (its axis at psi from the
+    radius, the radius itself at a random angle alpha from the vertical), against the
+    derived K + (1 - K) sin^2 psi; its least value is K, so sigma_thetatheta = 0 needs p = 0."""
+    hoop, psi = h.hoop_stress()
+    f = sp.lambdify((h.K, psi), hoop)
+    for Kv, ps, alpha in RNG.uniform((0.05, -1.5, -1.0), (0.95, 1.5, 1.0), size=(6, 3)):
+        r_hat = np.array([math.sin(alpha), math.cos(alpha)])
+        t_hat = np.array([math.cos(alpha), -math.sin(alpha)])
+        e = math.cos(ps) * r_hat + math.sin(ps) * t_hat
+        sig = Kv * np.eye(2) + (1 - Kv) * np.outer(e, e)
+        assert float(f(Kv, ps)) == pytest.approx(float(t_hat @ sig @ t_hat), rel=1e-12)
+        assert float(f(Kv, ps)) >= Kv - 1e-15
+    assert float(f(0.3, 0.0)) == pytest.approx(0.3)
