@@ -44,7 +44,7 @@ from ...theory import merging_hydro
 from .merging import MergeGrid, _births, _pair_table, _split_kernel, force_bins
 
 __all__ = ["KS", "UniformState", "Modes", "uniform_state", "uniform_state_scene", "jacobian", "spectrum",
-           "hydrodynamic_pair", "modes"]
+           "hydrodynamic_pair", "modes", "stress_weights"]
 
 #: the wavenumbers (1/lam) on which c and D_h are fitted: small against the slowest
 #: non-hydrodynamic rate (about 0.12/lam at theta_M = 30 deg) divided by c, large against
@@ -79,6 +79,16 @@ class UniformState:
     @property
     def free(self) -> float:
         return 1.0 - self.split - self.merge
+
+
+def stress_weights(state: UniformState) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(cos theta, sin theta, f cos^2 theta, f sin^2 theta)`` per flattened bin (angle-major):
+    the stress sigma_zz and sigma_xx of a disturbance ``v`` are its dot products with the last two."""
+    nf = state.f.size
+    cz = np.repeat(np.cos(state.theta), nf)
+    sx = np.repeat(np.sin(state.theta), nf)
+    fw = np.tile(state.f, state.theta.size)
+    return cz, sx, fw * cz ** 2, fw * sx ** 2
 
 
 def _flux(A: np.ndarray, theta: np.ndarray, f: np.ndarray, comp: str = "zz") -> float:
@@ -205,9 +215,7 @@ def spectrum(state: UniformState, J: np.ndarray, k: float) -> np.ndarray:
     wavenumber ``k`` (1/lam, >= 0), sorted by magnitude."""
     if not (math.isfinite(k) and k >= 0):
         raise ValueError(f"k = {k!r} is not allowed: a finite number >= 0 (units of 1/lam)")
-    nf = state.f.size
-    cz = np.repeat(np.cos(state.theta), nf)
-    sx = np.repeat(np.sin(state.theta), nf)
+    cz, sx, _, _ = stress_weights(state)
     ev = sla.eig(J - np.eye(J.shape[0]) - 1j * k * np.diag(sx), np.diag(cz), right=False)
     ev = ev[np.isfinite(ev)]
     return ev[np.argsort(np.abs(ev))]

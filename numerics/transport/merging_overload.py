@@ -49,21 +49,11 @@ import sympy as sp
 from scipy.optimize import brentq
 
 from ...theory import merging_hydro
-from .merging_modes import UniformState
+from .merging_modes import UniformState, stress_weights
 
 __all__ = ["SOURCES", "Overload", "overload", "stress_weights"]
 
 SOURCES = ("chain", "state")
-
-
-def stress_weights(state: UniformState) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``(cos theta, sin theta, f cos^2 theta, f sin^2 theta)`` per flattened bin: the stress
-    sigma_zz and sigma_xx of a disturbance ``v`` are its dot products with the last two."""
-    nf = state.f.size
-    cz = np.repeat(np.cos(state.theta), nf)
-    sx = np.repeat(np.sin(state.theta), nf)
-    fw = np.tile(state.f, state.theta.size)
-    return cz, sx, fw * cz ** 2, fw * sx ** 2
 
 
 def _source(state: UniformState, source: str) -> np.ndarray:
@@ -127,6 +117,8 @@ class Overload:
         """The stress's Fourier transform at depth z (lam, > 0) on ``ks``: ``comp`` "zz" or "xx"."""
         if not (math.isfinite(z) and z > 0):
             raise ValueError(f"z = {z!r} is not allowed: a finite depth > 0 (units of lam)")
+        if comp not in ("zz", "xx"):
+            raise ValueError(f"comp = {comp!r} is not allowed: 'zz' or 'xx'")
         amps = self.amp_zz if comp == "zz" else self.amp_xx
         return np.array([np.sum(a * np.exp(r * z)) for r, a in zip(self.rates, amps)]).real
 
