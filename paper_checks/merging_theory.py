@@ -244,14 +244,19 @@ def _modes_record(grid) -> dict:
                          "well_posed": ov.decaying == ov.downward}}
 
 
+def _modes_solved(ctx: Context, grid) -> dict:
+    """The modes' record on ``grid``, made once and shared by the two rows that read it."""
+    return ctx.runs.solved("mean-field-modes", {"grid": list(grid), "law": LAW, "theta": THETA,
+                                                "overload_k": list(OVERLOAD_K)}, lambda: _modes_record(grid))
+
+
 def _modes(ctx: Context) -> Check:
     """The large-scale limit: the hydrodynamic modes of the uniform state, measured on the
     linearized kinetic operator (``numerics.transport.merging_modes``), against the closure's
     first order (``theory.merging_hydro``: c = sqrt(K))."""
     from chainsplit.theory import merging_hydro
     grid = MODES_GRID
-    rec = ctx.runs.solved("mean-field-modes", {"grid": list(grid), "law": LAW, "theta": THETA,
-                                               "overload_k": list(OVERLOAD_K)}, lambda: _modes_record(grid))
+    rec = _modes_solved(ctx, grid)
     st, m = rec["state"], rec["modes"]
     lam = mean_field_scene(1e-5, 256).mean_free_path
     dev = m["c_over_sqrt_K"] - 1
@@ -277,8 +282,7 @@ def _overload(ctx: Context) -> Check:
     (``numerics.transport.merging_overload``) against z* = 2 D_h / c^2 and against the crossover
     delayed by the source's relaxation (``theory.merging_hydro.relaxation_delay``)."""
     grid = MODES_GRID
-    rec = ctx.runs.solved("mean-field-modes", {"grid": list(grid), "law": LAW, "theta": THETA,
-                                               "overload_k": list(OVERLOAD_K)}, lambda: _modes_record(grid))
+    rec = _modes_solved(ctx, grid)
     m, ov = rec["modes"], rec["overload"]
     return Check(
         "merging theory, large-scale limit: the depth where a point overload on a loaded layer parts into two peaks",
