@@ -272,7 +272,12 @@ def _new_net(m: int, capacity: int, depth: np.ndarray, heap: int, start_ignore: 
                seen=np.zeros(m + 1, np.int64), stack=np.empty(capacity + 1, np.int64), st=st)
 
 
-@kernel
+# Without numba's runtime (``refcounts=False``), and so are the helpers it calls, which are
+# compiled with its flags: every helper call, inlined or not, increfs and decrefs each array
+# of the Net and Medium tuples it is passed, with atomic instructions that also stall the
+# loads around them.  They were 85 % of a settle's time (Figure 5's box at h = 400: 0.52 s
+# against 0.083 s a sample, the same networks bit for bit).  The kernel must allocate nothing.
+@kernel(refcounts=False)
 def _settle(med, net, locks, source, fc, merging, cap, seed, resolve, search_from, budget):  # pragma: no cover - compiled
     """The update procedure of the module docstring, from an empty network ``net``.
     Returns (status, node updates, cycle period); status FULL means the chain arrays were
@@ -627,7 +632,11 @@ def _to_rank(net):  # pragma: no cover - compiled
     """Re-key the queued nodes by rank and rebuild the heap (the staged order's first change)."""
     st = net.st
     n = st[Q_LEN]
-    queued = net.queue[:n].copy()
+    # into the ancestor search's stack, idle here: the settle allocates nothing (it runs
+    # without numba's runtime, see _settle)
+    queued = net.stack
+    for i in range(n):
+        queued[i] = net.queue[i]
     st[Q_LEN] = 0
     st[BY_DEPTH] = BY_RANK
     for i in range(n):

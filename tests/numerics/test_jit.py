@@ -48,3 +48,49 @@ def test_whole_numbers_in_a_scene_compile_no_second_kernel(name, module, kernel_
     after_ints = set(kern.signatures)
     run(load(name, ("geometry.height=20.0", "geometry.width=40.0", "medium.defect_radius=1.0")), 1, seed=1)
     assert set(kern.signatures) == after_ints
+
+
+def test_the_settle_kernel_is_compiled_without_numbas_runtime():
+    # its helpers take the Net and Medium tuples: with the runtime each call increfs and
+    # decrefs every array in them (85 % of a settle's time, numerics/mc/frozen.py)
+    from chainsplit.numerics.mc import frozen, geometry
+
+    if not jit._NO_RUNTIME:
+        pytest.skip("this numba cannot compile without its runtime")
+    assert frozen._settle.targetoptions.get("_nrt") is False
+    assert "_nrt" not in geometry.wall_distance.targetoptions   # the default keeps the runtime
+
+
+@pytest.mark.slow
+def test_the_settle_without_the_runtime_builds_the_networks_it_builds_with_it(monkeypatch):
+    # the same kernel compiled with numba's runtime (its default), against the one in use,
+    # on Figure 4's box: the chains bit for bit, a shuffled retry's included (about a minute
+    # of compiling)
+    import numba
+    import numpy as np
+
+    from chainsplit.numerics.mc import frozen
+    from chainsplit.numerics.mc.defects import place_defects
+    from chainsplit.numerics.mc.geometry import Box
+    from chainsplit.numerics.mc.scene import load
+
+    scene = load("fig4", ("geometry.height=200.0",))
+    box = Box.from_scene(scene)
+
+    def networks():
+        out = []
+        for j in range(3):
+            rng = np.random.Generator(np.random.SFC64(np.random.SeedSequence(11, spawn_key=(j,))))
+            d = place_defects(rng, box.half_width, box.height, scene.medium.defect_density,
+                              scene.medium.defect_radius, box.periodic, scene.medium.discs == "inside", box.dim)
+            net = frozen.Network(scene, rng, d)
+            out.append((net.settle(), net.chains()))
+            out.append((net.settle(np.random.default_rng(j)), net.chains()))
+        return out
+
+    fast = networks()
+    monkeypatch.setattr(frozen, "_settle", numba.njit(frozen._settle.py_func))
+    counted = networks()
+    for (done_a, ch_a), (done_b, ch_b) in zip(fast, counted):
+        assert done_a == done_b
+        np.testing.assert_array_equal(ch_a, ch_b)
