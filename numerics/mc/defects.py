@@ -134,10 +134,12 @@ class Grid:
             cells.append((iz * self.ny + iy) * self.nx + ix)
             ids.append(np.arange(pos.shape[0]))
         cells, ids = np.concatenate(cells), np.concatenate(ids)
-        # distinct (cell, disc) pairs in (cell, disc) order, through one integer key
-        # (np.unique on rows of pairs is several times slower)
+        # distinct (cell, disc) pairs in (cell, disc) order, through one integer key, by a
+        # sort and a mask: numpy 2.4's np.unique hashes them first and is 9 times slower
+        # (2.4 ms against 0.26 ms in Figure 4's box, 14.7 ms against 1.6 ms in Figure 5's)
         n = max(pos.shape[0], 1)
-        key = np.unique(cells * n + ids)
+        key = np.sort(cells * n + ids)
+        key = key[np.concatenate(([True], key[1:] != key[:-1]))]
         self.start = np.searchsorted(key // n, np.arange(self.nx * self.ny * self.nz + 1)).astype(np.int64)
         self.items = (key % n).astype(np.int64)
 

@@ -318,6 +318,29 @@ def test_periodic_rsa_has_no_overlap_across_the_seam():
     assert rp.min() < 2.0   # without the periodic test, discs do overlap across the seam
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+def test_the_cell_grid_lists_each_disc_once_in_every_cell_its_box_overlaps(dim):
+    # brute force: cell by cell, the discs whose bounding box (clipped to the grid) covers it,
+    # in increasing index (the order the ray cast reads them in)
+    from chainsplit.numerics.mc.defects import Grid
+    w, h, a, cell = 10.0, 14.0, 1.0, 2.5
+    rng = np.random.default_rng(4)
+    pos = rng.uniform([-w] * (dim - 1) + [0.0], [w] * (dim - 1) + [h], size=(60, dim))
+    g = Grid(pos, a, w, h, cell)
+    n = (g.nx, g.ny, g.nz)
+    lo = [np.clip(((pos[:, k] - a + (0 if k == dim - 1 else w)) / cell).astype(int), 0, nk - 1)
+          for k, nk in zip(range(dim), (g.nx, g.ny, g.nz) if dim == 3 else (g.nx, g.nz))]
+    hi = [np.clip(((pos[:, k] + a + (0 if k == dim - 1 else w)) / cell).astype(int), 0, nk - 1)
+          for k, nk in zip(range(dim), (g.nx, g.ny, g.nz) if dim == 3 else (g.nx, g.nz))]
+    if dim == 2:   # (x, z) -> (x, y = 0, z)
+        lo, hi = [lo[0], np.zeros(60, int), lo[1]], [hi[0], np.zeros(60, int), hi[1]]
+    for c in range(n[0] * n[1] * n[2]):
+        ix, iy, iz = c % n[0], (c // n[0]) % n[1], c // (n[0] * n[1])
+        want = [i for i in range(60) if lo[0][i] <= ix <= hi[0][i] and lo[1][i] <= iy <= hi[1][i]
+                and lo[2][i] <= iz <= hi[2][i]]
+        assert list(g.items[g.start[c]:g.start[c + 1]]) == want
+
+
 def test_periodic_ray_cast_equals_a_cast_in_the_tiled_medium():
     # the periodic box against an absorbing box three periods wide holding three copies of
     # the discs: a ray from the middle copy must meet the same disc at the same distance
