@@ -275,7 +275,7 @@ def _new_net(m: int, capacity: int, depth: np.ndarray, heap: int, start_ignore: 
 # Without numba's runtime (``refcounts=False``), and so are the helpers it calls, which are
 # compiled with its flags: every helper call, inlined or not, increfs and decrefs each array
 # of the Net and Medium tuples it is passed, with atomic instructions that also stall the
-# loads around them.  They were 85 % of a settle's time (Figure 5's box at h = 400: 0.52 s
+# loads around them.  They were 84 % of a settle's time (Figure 5's box at h = 400: 0.52 s
 # against 0.083 s a sample, the same networks bit for bit).  The kernel must allocate nothing.
 @kernel(refcounts=False)
 def _settle(med, net, locks, source, fc, merging, cap, seed, resolve, search_from, budget):  # pragma: no cover - compiled

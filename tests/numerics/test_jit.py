@@ -52,7 +52,7 @@ def test_whole_numbers_in_a_scene_compile_no_second_kernel(name, module, kernel_
 
 def test_the_settle_kernel_is_compiled_without_numbas_runtime():
     # its helpers take the Net and Medium tuples: with the runtime each call increfs and
-    # decrefs every array in them (85 % of a settle's time, numerics/mc/frozen.py)
+    # decrefs every array in them (84 % of a settle's time, numerics/mc/frozen.py)
     from chainsplit.numerics.mc import frozen, geometry
 
     if not jit._NO_RUNTIME:
