@@ -176,7 +176,9 @@ class Network:
     on the last, so it cannot be vectorized.
     """
 
-    def __init__(self, scene: Scene, rng: np.random.Generator, defects: np.ndarray):
+    def __init__(self, scene: Scene, rng: np.random.Generator, defects: np.ndarray, room: int = 0):
+        """``room``: chain rows to start with at least (the room an earlier sample of the same
+        scene grew to; it changes no result, only how often a settle is rerun with more)."""
         self.scene, self.box = scene, Box.from_scene(scene)
         m = defects.shape[0]
         self.m = m
@@ -195,7 +197,7 @@ class Network:
         # always suffice; the room is cleared when a settle starts, so small boxes start
         # with less and grow on demand (a settle that runs out is rerun with twice the room)
         cap = scene.effects.max_events
-        self._capacity = int(min(2 * cap + self.source.shape[0] + 1, ROWS_PER_DEFECT * (m + 1)))
+        self._capacity = max(int(min(2 * cap + self.source.shape[0] + 1, ROWS_PER_DEFECT * (m + 1))), room)
         self._state = None
 
     def settle(self, order_rng: np.random.Generator | None = None) -> tuple[bool, int]:
@@ -783,11 +785,16 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
     delta_integral = np.zeros(n_samples)
     extra = {}
     stats = {key: [] for key in network_stats.KEYS} if scene.tallies.merging_stats else None
+    # Without merging a settle can outgrow the first room (an update emits two chains per
+    # input): Figure 4's box at h = 400 casts about 500 000 chains into 400 000 rows, and the
+    # rerun with twice the room cost 35-40 % of each sample.  The next sample starts with the
+    # room the last one grew to.
+    room = 0
     for k in range(n_samples):
         rng = rngs[k]
         defects = place_defects(rng, box.half_width, box.height, scene.medium.defect_density,
                                 scene.medium.defect_radius, box.periodic, scene.medium.discs == "inside", box.dim)
-        net = Network(scene, rng, defects)
+        net = Network(scene, rng, defects, room)
         ok, events = net.settle()
         period[k] = net.period
         resolved[k] = net.status == CYCLE
@@ -798,6 +805,7 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
         # a network of the lock rule is consistent (its ledger closes): not unsettled
         unsettled[k], retried[k] = not ok and net.status not in (LOCKED, PRUNED), tries
         locked[k], removed[k] = net.violations, net.removed
+        room = net._capacity
         ch = net.chains()
         _score(tally, k, ch, net.src, box)
         if tally.fields_on:

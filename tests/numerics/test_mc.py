@@ -341,6 +341,25 @@ def test_the_cell_grid_lists_each_disc_once_in_every_cell_its_box_overlaps(dim):
         assert list(g.items[g.start[c]:g.start[c + 1]]) == want
 
 
+def test_the_room_a_sample_grew_to_changes_nothing_for_the_next():
+    # Without merging these samples outgrow the first room (803 chain rows; they grow to 1606
+    # and 3212): one chunk of four, where each sample starts with the room the last one grew
+    # to, against each sample in a chunk of its own, bit for bit
+    from chainsplit.numerics.mc import frozen
+    sc = load("fig4", ("effects.merging=false", "geometry.height=120.0", "geometry.width=100.0",
+                       "effects.max_events=400"))
+
+    def rngs(js):
+        return [np.random.Generator(np.random.SFC64(np.random.SeedSequence(2, spawn_key=(j,)))) for j in js]
+
+    together = frozen.simulate_chunk(sc, rngs(range(4)), 4)
+    alone = [frozen.simulate_chunk(sc, rngs([j]), 1) for j in range(4)]
+    assert not together["unsettled"].any()
+    for key, v in together.items():
+        if isinstance(v, np.ndarray) and v.ndim and v.shape[0] == 4:
+            np.testing.assert_array_equal(v, np.concatenate([a[key] for a in alone]), err_msg=key)
+
+
 def test_periodic_ray_cast_equals_a_cast_in_the_tiled_medium():
     # the periodic box against an absorbing box three periods wide holding three copies of
     # the discs: a ray from the middle copy must meet the same disc at the same distance
