@@ -83,30 +83,19 @@ if not _CACHED:  # pragma: no cover - depends on the numba version
                   "in every process (correct, but each run starts about 20 s slower)", stacklevel=1)
 
 
-def _runtime_switch() -> dict:
-    """The njit option that compiles a kernel without numba's runtime (``_nrt``, one of
-    numba's target options), or nothing if this numba does not have it."""
-    from numba.core import options
-
-    return {"_nrt": False} if hasattr(options.DefaultOptions, "_nrt") else {}
-
-
-_NO_RUNTIME = _runtime_switch()
-
-
 def kernel(fn=None, *, refcounts: bool = True, **options):
     """``numba.njit(cache=True, **options)`` for a function of the :data:`FAMILY`.
 
-    ``refcounts=False`` compiles it without numba's runtime: arrays are then not reference
+    ``refcounts=False`` compiles it without numba's runtime (numba's ``_nrt=False`` target
+    option, there in every numba this package accepts, >= 0.59): arrays are then not reference
     counted, which a kernel whose helpers take tuples of arrays needs to be fast (each call
     otherwise increfs and decrefs every array of the tuple atomically), and the kernel cannot
     allocate (numba refuses such a kernel when compiling it, "NRT required but not enabled").
-    The helpers it calls are compiled with its flags.  On a numba without the switch the
-    kernel is compiled with the runtime: the same results, slower."""
+    The helpers it calls are compiled with its flags."""
     def wrap(f):
         path = str(Path(inspect.getfile(f)).resolve())
         if path not in _FILES:
             raise RuntimeError(f"compiled kernel {f.__qualname__} is defined in {path}, which is not in "
                                "chainsplit.numerics.jit.FAMILY: add the file there")
-        return numba.njit(cache=_CACHED, **options, **({} if refcounts else _NO_RUNTIME))(f)
+        return numba.njit(cache=_CACHED, **options, **({} if refcounts else {"_nrt": False}))(f)
     return wrap(fn) if fn is not None else wrap

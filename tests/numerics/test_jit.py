@@ -55,8 +55,6 @@ def test_the_settle_kernel_is_compiled_without_numbas_runtime():
     # decrefs every array in them (84 % of a settle's time, numerics/mc/frozen.py)
     from chainsplit.numerics.mc import frozen, geometry
 
-    if not jit._NO_RUNTIME:
-        pytest.skip("this numba cannot compile without its runtime")
     assert frozen._settle.targetoptions.get("_nrt") is False
     assert "_nrt" not in geometry.wall_distance.targetoptions   # the default keeps the runtime
 
