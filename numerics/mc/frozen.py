@@ -62,6 +62,7 @@ and at 45 deg most defects are removed) is measured in docs/physics.md, section 
 """
 from __future__ import annotations
 
+import json
 import math
 from typing import NamedTuple
 
@@ -769,6 +770,11 @@ def _is_ancestor(net, j, node, m):  # pragma: no cover - compiled
     return False
 
 
+#: the chain rows the last sample of each scene grew to, in this process (by the scene's
+#: JSON): a worker's next chunk of the same run starts with them
+_ROOM: dict[str, int] = {}
+
+
 def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
     """``n_samples`` frozen samples, one after the other, sample k from ``rngs[k]``."""
     tally = ChunkTally(scene, n_samples, UNIT)
@@ -788,8 +794,9 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
     # Without merging a settle can outgrow the first room (an update emits two chains per
     # input): Figure 4's box at h = 400 casts about 500 000 chains into 400 000 rows, and the
     # rerun with twice the room cost 35-40 % of each sample.  The next sample starts with the
-    # room the last one grew to.
-    room = 0
+    # room the last one grew to, and so does the process's next chunk of the same scene.
+    key = json.dumps(scene.to_dict(), sort_keys=True, default=str)
+    room = _ROOM.get(key, 0)
     for k in range(n_samples):
         rng = rngs[k]
         defects = place_defects(rng, box.half_width, box.height, scene.medium.defect_density,
@@ -805,7 +812,7 @@ def simulate_chunk(scene: Scene, rngs: list, n_samples: int) -> dict:
         # a network of the lock rule is consistent (its ledger closes): not unsettled
         unsettled[k], retried[k] = not ok and net.status not in (LOCKED, PRUNED), tries
         locked[k], removed[k] = net.violations, net.removed
-        room = net._capacity
+        room = _ROOM[key] = net._capacity
         ch = net.chains()
         _score(tally, k, ch, net.src, box)
         if tally.fields_on:

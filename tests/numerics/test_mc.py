@@ -341,10 +341,12 @@ def test_the_cell_grid_lists_each_disc_once_in_every_cell_its_box_overlaps(dim):
         assert list(g.items[g.start[c]:g.start[c + 1]]) == want
 
 
-def test_the_room_a_sample_grew_to_changes_nothing_for_the_next():
+def test_the_room_a_sample_grew_to_changes_nothing_for_the_next(monkeypatch):
     # Without merging these samples outgrow the first room (803 chain rows; they grow to 1606
     # and 3212): one chunk of four, where each sample starts with the room the last one grew
-    # to, against each sample in a chunk of its own, bit for bit
+    # to, against each sample in a chunk of its own in a fresh process (no room remembered),
+    # bit for bit; and a second chunk of the scene in the same process starts with the room
+    # the first one grew to
     from chainsplit.numerics.mc import frozen
     sc = load("fig4", ("effects.merging=false", "geometry.height=120.0", "geometry.width=100.0",
                        "effects.max_events=400"))
@@ -352,9 +354,20 @@ def test_the_room_a_sample_grew_to_changes_nothing_for_the_next():
     def rngs(js):
         return [np.random.Generator(np.random.SFC64(np.random.SeedSequence(2, spawn_key=(j,)))) for j in js]
 
+    monkeypatch.setattr(frozen, "_ROOM", {})
     together = frozen.simulate_chunk(sc, rngs(range(4)), 4)
-    alone = [frozen.simulate_chunk(sc, rngs([j]), 1) for j in range(4)]
+    (key, grown), = frozen._ROOM.items()
+    assert grown > 803
+    alone = []
+    for j in range(4):
+        monkeypatch.setattr(frozen, "_ROOM", {})
+        alone.append(frozen.simulate_chunk(sc, rngs([j]), 1))
     assert not together["unsettled"].any()
+    starts = []
+    monkeypatch.setattr(frozen, "Network", lambda *a, _n=frozen.Network: starts.append(a[3]) or _n(*a))
+    monkeypatch.setattr(frozen, "_ROOM", {key: grown})
+    frozen.simulate_chunk(sc, rngs([0]), 1)
+    assert starts == [grown]
     for key, v in together.items():
         if isinstance(v, np.ndarray) and v.ndim and v.shape[0] == 4:
             np.testing.assert_array_equal(v, np.concatenate([a[key] for a in alone]), err_msg=key)
