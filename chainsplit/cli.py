@@ -560,7 +560,9 @@ def build_parser() -> argparse.ArgumentParser:
         t = sub.add_parser(name, help=helptext)
         t.add_argument("scene", help="path to a scene .toml, or a shipped name (confined, confined3d, ...)")
         if name == "critical":
-            t.add_argument("--vary", required=True, metavar="SECTION.KEY", help="the key to vary, e.g. geometry.height")
+            t.add_argument("--vary", required=True, metavar="SECTION.KEY",
+                           help="the key to vary, e.g. geometry.height; geometry.scale: a box's width and "
+                           "height together (the factor is printed)")
         t.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                        help="override a scene value (repeatable)")
         t.add_argument("--angles", type=int, default=None, help="directions (2-D) or Gauss points in mu (3-D); mean-field "

@@ -26,9 +26,8 @@ from __future__ import annotations
 from chainsplit.numerics.mc.scene import from_dict
 from chainsplit.numerics.moments import moments
 from chainsplit.numerics.poisson import confined_ratio, nu
-from scipy.optimize import brentq
 
-from chainsplit.numerics.transport import critical, multiplication_of, relaxation_length, transport
+from chainsplit.numerics.transport import critical, relaxation_length, transport
 from chainsplit.numerics.transport.solve import angular_grid
 
 from .common import Check, plt, save
@@ -58,16 +57,15 @@ SQUARE = ("independent-angles", "60deg")
 
 
 def square_critical_side(law: str, theta: str, Hc: float) -> float:
-    """The side L of a square box (absorbing walls) with k = 1, by Brent between the slab's
-    critical thickness and 4 times it (a square leaks through its sides, so L > H_c); on a
-    coarse grid (64 angles, 4 cells per lambda: k to about 1e-3)."""
-    def k_minus_1(L):
-        s = from_dict({"geometry": {"width": float(L), "height": float(L)},
-                       "medium": {"kind": "annealed", "defect_density": 0.028},
-                       "splitting": {"law": law, "theta_max": theta},
-                       "effects": {"merging": False, "small_forces": "none", "cutoff": 0.0}}, "square")
-        return multiplication_of(s, angles=64, cells=4) - 1
-    return brentq(k_minus_1, Hc, 4 * Hc, rtol=1e-3)
+    """The side L of a square box (absorbing walls) with k = 1, on a coarse grid (64 angles,
+    4 cells per lambda: k to about 1e-4), to 1e-4: the secant search on the square's scale
+    from side 2 H_c (a square leaks through its sides, so L > H_c; the squares measured are
+    critical at 2.06-2.07 H_c, so the search starts next to the root)."""
+    s = from_dict({"geometry": {"width": 2 * Hc, "height": 2 * Hc},
+                   "medium": {"kind": "annealed", "defect_density": 0.028},
+                   "splitting": {"law": law, "theta_max": theta},
+                   "effects": {"merging": False, "small_forces": "none", "cutoff": 0.0}}, "square")
+    return 2 * Hc * critical(s, "geometry.scale", angles=64, cells=4, rtol=1e-4)["critical_value"]
 
 
 def run(ctx: Context) -> list[Check]:
@@ -105,7 +103,7 @@ def run(ctx: Context) -> list[Check]:
                       f"0.97 H_c {r[-1]:.4f} against P1 {k0:.4f}, reach {reach:.2f}"
                       for law, dim, th, hc, ahc, k0, _, r, reach, _below, L, _z in rows)
     # the critical side of a square box: every 2-D case in the full run (at 30deg the box is
-    # some 60 lambda wide: about two minutes a case), one in the quick one
+    # some 45 lambda wide: 7 s), one in the quick one
     lam2 = slab(SQUARE[0], 2, SQUARE[1]).mean_free_path
     hc2 = {(r[0], r[2]): r[3] for r in rows if r[1] == 2}
     squares = {key: square_critical_side(key[0], key[1], hc * lam2) / lam2 for key, hc in hc2.items()

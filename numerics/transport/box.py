@@ -25,10 +25,12 @@ import numpy as np
 from scipy.sparse.linalg import LinearOperator, bicgstab, eigs
 
 from ..jit import kernel
+from ..threads import serial_blas
+from ..mc.scene import from_dict
 from .angular import AngularGrid, beam
-from .slab import SupercriticalError
+from .slab import SupercriticalError, critical_size
 
-__all__ = ["BoxSolution", "FIELDS", "box_k", "box_multiplication", "solve_box"]
+__all__ = ["BoxSolution", "FIELDS", "box_k", "box_multiplication", "box_critical_scale", "solve_box"]
 
 #: the fields of a box solution (the same names as the Monte Carlo's field tallies)
 FIELDS = ("p", "J_x", "J_z", "sigma_xx", "sigma_xz", "sigma_zz")
@@ -247,6 +249,7 @@ def _beams(scene, bx: _Box):
     return [(float(x), 0.0, F / bx.nx) for x in xs]
 
 
+@serial_blas
 def solve_box(scene, ang: AngularGrid, cell: float, tol: float = 1e-10, half: bool = True) -> BoxSolution:
     """The scene's box with its beams, on square cells of side about ``cell``.  Every load
     is symmetric about x = 0, so with absorbing sides (and ``half``) the solves run on the
@@ -317,9 +320,65 @@ def solve_box(scene, ang: AngularGrid, cell: float, tol: float = 1e-10, half: bo
                        float(psi.min()))
 
 
-def box_multiplication(bx: _Box, tol: float = 1e-5) -> float:
+@serial_blas
+def box_multiplication(bx: _Box, tol: float = 1e-5, start: np.ndarray | None = None, vector: bool = False):
     """The generation eigenvalue k (Arnoldi to a relative tolerance ``tol``: 1e-5 is far
-    below the grid's own error of k, about 1e-4)."""
-    val = eigs(bx.operator(generation=True), k=1, which="LM", ncv=12, tol=tol, maxiter=3000,
-               v0=np.ones(int(np.prod(bx.shape))), return_eigenvectors=False)
-    return float(val[0].real)
+    below the grid's own error of k, about 1e-4).
+
+    ``start``: a guess of the eigenvector, a flux (nz', nx', n) on a grid of the same box
+    shape with any numbers of cells (interpolated to this one); Arnoldi starts from it
+    instead of a flat vector, which changes how fast it converges, not what it converges
+    to.  With ``vector`` the result is (k, the eigenvector as (nz, nx, n)) for the next
+    guess."""
+    v0 = np.ones(int(np.prod(bx.shape))) if start is None else _regrid(start, bx.nz, bx.nx).ravel()
+    op = bx.operator(generation=True)
+    if not vector:
+        val = eigs(op, k=1, which="LM", ncv=12, tol=tol, maxiter=3000, v0=v0, return_eigenvectors=False)
+        return float(val[0].real)
+    val, vec = eigs(op, k=1, which="LM", ncv=12, tol=tol, maxiter=3000, v0=v0)
+    v = vec[:, 0].real
+    v = v if v.sum() >= 0 else -v   # the dominant mode is positive: fix its sign
+    return float(val[0].real), v.reshape(bx.shape)
+
+
+def _regrid(psi: np.ndarray, nz: int, nx: int) -> np.ndarray:
+    """A flux (nz', nx', n) of cell averages, interpolated linearly between cell centres
+    (nearest at the edges) to nz x nx cells over the same rectangle (a guess, so accuracy
+    does not matter)."""
+    def weights(old, new):
+        if old == new:
+            return np.eye(new)
+        xo, xn = (np.arange(old) + 0.5) / old, (np.arange(new) + 0.5) / new
+        return np.stack([np.interp(xn, xo, np.eye(old)[j]) for j in range(old)], axis=1)
+    if psi.shape[:2] == (nz, nx):
+        return psi
+    return np.einsum("ai,ijd,bj->abd", weights(psi.shape[0], nz), psi, weights(psi.shape[1], nx), optimize=True)
+
+
+def box_critical_scale(scene, ang: AngularGrid, cell: float, rtol: float = 1e-4, guess: float = 1.0,
+                   half: bool = True) -> tuple[float, float]:
+    """The factor s by which the scene's box, width and height together, is critical (k = 1
+    for the box s W x s H, the cells of side about ``cell`` throughout), and the k tolerance
+    reached.
+
+    The secant search of :func:`slab.critical_size` on the scale, from ``guess`` and 1.1
+    times it, every Arnoldi solve started from the last eigenvector (on the box of the
+    same shape, so its interpolated image is close): on the squares of ``transport_reach``
+    about 5 solves, where Brent's method from a bracket [H_c, 4 H_c] took 7 to 8, the
+    largest of them on boxes 4 times as wide."""
+    g = scene.geometry
+    c0 = float(ang.moments[0])
+    if c0 <= 1:
+        raise ValueError(f"the kernel does not multiply (c_0 = {c0:.6g} <= 1): no critical size")
+    last, seen = [None], {}
+
+    def k_of(f):
+        if f not in seen:
+            d = scene.to_dict()
+            d["geometry"] |= {"width": g.width * f, "height": g.height * f}
+            bx = _grid(from_dict(d, scene.name), ang, cell)
+            bx = (bx.halved() if half else None) or bx
+            seen[f], last[0] = box_multiplication(bx, start=last[0], vector=True)
+        return seen[f]
+
+    return critical_size(k_of, c0, guess, 1.1 * guess, rtol, unit=guess)

@@ -27,6 +27,7 @@ from scipy.optimize import brentq
 from scipy.sparse.linalg import LinearOperator, bicgstab, eigs, gmres
 
 from ..jit import kernel
+from ..threads import serial_blas
 from .angular import AngularGrid
 
 __all__ = ["SlabSolution", "SupercriticalError", "critical_thickness", "extrapolation_length", "multiplication",
@@ -183,6 +184,7 @@ class _Slab:
         return LinearOperator((size, size), matvec=apply, dtype=float)
 
 
+@serial_blas
 def multiplication(ang: AngularGrid, height: float, cells: int = 200, lam: float = 1.0,
                    tol: float = 1e-10, start: np.ndarray | None = None, vector: bool = False):
     """The multiplication eigenvalue k of a slab of thickness ``height``.
@@ -218,6 +220,7 @@ def _regrid(moments: np.ndarray, nz: int) -> np.ndarray:
     return out
 
 
+@serial_blas
 def solve_slab(ang: AngularGrid, height: float, cells: int = 200, lam: float = 1.0, force: float = 1.0,
                tol: float = 1e-12) -> SlabSolution:
     """The fixed-source problem of a vertical load ``force`` on a slab (see the module
@@ -291,34 +294,49 @@ def critical_thickness(ang: AngularGrid, lam: float = 1.0, cells_per_lambda: int
                                                start=guess[0], vector=True)
         return seen[H]
 
+    H0, H1 = bracket or (lam, 2 * lam)
+    return critical_size(k_of, c0, H0, H1, rtol, bracket=bracket, unit=lam)
+
+
+def critical_size(k_of, c0: float, x0: float, x1: float, rtol: float,
+                  bracket: tuple[float, float] | None = None, unit: float = 1.0) -> tuple[float, float]:
+    """The size x > 0 with k(x) = 1, and the k tolerance reached, for a geometry whose k
+    grows with its size x (a slab's thickness, a box's scale).
+
+    Secant steps from ``x0`` and ``x1`` on u(x) = (1/k - 1/c_0)^(-1/2), which diffusion
+    theory makes linear in x (1/k = (1 + (L B)^2) / c_0 with the buckling B proportional to
+    1/(x + 2 z_0): L the diffusion length, z_0 the extrapolation length), until a step is
+    below ``rtol`` x; should they not converge in :data:`SECANT_STEPS` steps, the root is
+    bracketed by doubling from ``unit`` (or taken within ``bracket``) and found by Brent's
+    method.  ``k_of`` should cache its values: the last one is asked for again."""
     def u(k):
         return (1 / k - 1 / c0) ** -0.5 if 0 < k < c0 else math.nan
 
     target = u(1.0)
-    H0, H1 = bracket or (lam, 2 * lam)
-    u0, u1 = u(k_of(H0)), u(k_of(H1))
+    u0, u1 = u(k_of(x0)), u(k_of(x1))
     for _ in range(SECANT_STEPS):
         if not (math.isfinite(u0) and math.isfinite(u1)) or u1 == u0:
             break
         # at most a factor 4 a step: far from the root u is not yet linear
-        H0, H1 = H1, min(max(H1 + (target - u1) * (H1 - H0) / (u1 - u0), H1 / 4), 4 * H1)
-        u0, u1 = u1, u(k_of(H1))
-        if abs(H1 - H0) <= rtol * H1 and math.isfinite(u1):
-            return H1, abs(k_of(H1) - 1.0)
+        x0, x1 = x1, min(max(x1 + (target - u1) * (x1 - x0) / (u1 - u0), x1 / 4), 4 * x1)
+        u0, u1 = u1, u(k_of(x1))
+        if abs(x1 - x0) <= rtol * x1 and math.isfinite(u1):
+            return x1, abs(k_of(x1) - 1.0)
 
-    def f(H):
-        return k_of(H) - 1.0
+    def f(x):
+        return k_of(x) - 1.0
 
-    lo, hi = bracket or (0.0, lam)
+    lo, hi = bracket or (0.0, unit)
     if bracket is None:
         while f(hi) < 0:
             lo, hi = hi, 2 * hi
-            if hi > 1e6 * lam:
-                raise ValueError("no critical thickness below 1e6 mean free paths")
-    Hc = brentq(f, max(lo, 1e-6 * lam), hi, rtol=rtol, xtol=1e-14 * lam)
-    return Hc, abs(f(Hc))
+            if hi > 1e6 * unit:
+                raise ValueError("no critical size below 1e6 times the unit")
+    xc = brentq(f, max(lo, 1e-6 * unit), hi, rtol=rtol, xtol=1e-14 * unit)
+    return xc, abs(f(xc))
 
 
+@serial_blas
 def extrapolation_length(ang: AngularGrid, thickness: float = 40.0, cells: int = 4000) -> float:
     """Milne's extrapolation length of a non-multiplying kernel (c_0 = 1), in mean free paths.
 
@@ -339,6 +357,7 @@ def extrapolation_length(ang: AngularGrid, thickness: float = 40.0, cells: int =
     return float(B / A)
 
 
+@serial_blas
 def relaxation_length(ang: AngularGrid, lam: float = 1.0) -> tuple[float, int]:
     """The decay length of the slowest non-hydrodynamic mode of an infinite laterally uniform
     medium, and the number of hydrodynamic (zero) modes set aside.

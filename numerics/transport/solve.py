@@ -20,7 +20,7 @@ from scipy.optimize import brentq
 from ..angles import parse_angle
 from ..mc.scene import Scene, SceneError, apply_override, from_dict
 from .angular import cell_grid, grid, isotropic_moments, law_moments
-from .box import box_k, solve_box
+from .box import box_critical_scale, box_k, solve_box
 from .slab import critical_thickness, multiplication, solve_slab
 
 __all__ = ["TransportResult", "critical", "default_angles", "multiplication_of", "transport"]
@@ -280,6 +280,11 @@ def critical(scene: Scene, key: str, angles: int | None = None, cells: int | Non
     """The value of the scene key ``SECTION.KEY`` at which k = 1 (every other value as in
     the scene).  The bracket is searched by factors of 2 from the scene's value.
 
+    ``geometry.scale`` (boxes): the factor by which the box, width and height together, is
+    critical, by the secant search of ``box.box_critical_scale`` from the scene's box (so
+    start from a box of about the critical size), to ``rtol`` but no finer than 1e-4 (the
+    box grid's own relative error of k is about that).
+
     ``extrapolate`` (the thickness of a 2-D slab whose theta_M is a rational multiple of pi):
     N and 2N angles, extrapolated to N -> infinity (Richardson, order 2; the second search is
     bracketed within 0.1 % of the first); ``extrapolation_error`` is the correction's size."""
@@ -300,6 +305,12 @@ def critical(scene: Scene, key: str, angles: int | None = None, cells: int | Non
             out |= {"critical_value": H2 + (H2 - Hc) / 3, "extrapolation_error": abs(H2 - Hc) / 3,
                     "k_tolerance": ktol, "angles": 2 * n}
         return out | {"wall_seconds": round(time.perf_counter() - t0, 4)}
+    if key == "geometry.scale":
+        if is_slab(scene):
+            raise SceneError("--vary geometry.scale: for boxes; a slab's critical size is --vary geometry.height")
+        f, ktol = box_critical_scale(scene, _angular(scene, n), scene.mean_free_path / c, max(rtol, 1e-4))
+        return {"key": key, "critical_value": f, "k_tolerance": ktol, "angles": n,
+                "wall_seconds": round(time.perf_counter() - t0, 4)}
     data = scene.to_dict()
     sec, _, name = key.partition(".")
     if sec not in data or name not in data[sec]:

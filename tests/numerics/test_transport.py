@@ -306,3 +306,44 @@ def test_the_half_box_with_a_reflecting_face_is_the_whole_box(source):
     # periodic sides are not halved (the symmetry plane would need a second reflecting face)
     from chainsplit.numerics.transport.box import _grid
     assert _grid(load("confined"), tsolve._angular(load("confined"), 16), 4.0).halved() is None
+
+
+def _square(side: float):
+    return from_dict({"geometry": {"width": float(side), "height": float(side)},
+                      "medium": {"kind": "annealed", "defect_density": 0.028},
+                      "splitting": {"law": "independent-angles", "theta_max": "60deg"},
+                      "effects": {"merging": False, "small_forces": "none", "cutoff": 0.0}}, "square")
+
+
+def test_critical_scale_of_a_box_is_where_k_is_one():
+    # the secant search on the box's scale (warm-started Arnoldi) against Brent's method on
+    # the side with a cold Arnoldi solve at every step, on the same coarse grid (32 angles,
+    # 2 cells per lambda); and k at the scale found, solved afresh, is 1
+    from scipy.optimize import brentq
+    from chainsplit.numerics.transport import solve as tsolve
+    from chainsplit.numerics.transport.box import box_k
+    s0 = _square(200.0)
+    lam = s0.mean_free_path
+    rec = critical(s0, "geometry.scale", angles=32, cells=2)
+    ang = tsolve._angular(s0, 32)
+    side = brentq(lambda L: box_k(_square(L), ang, lam / 2) - 1, 100.0, 400.0, rtol=1e-7)
+    assert rec["critical_value"] * 200.0 == pytest.approx(side, rel=1e-3)
+    assert abs(box_k(_square(rec["critical_value"] * 200.0), ang, lam / 2) - 1) < 1e-4
+    assert rec["k_tolerance"] < 1e-4
+    with pytest.raises(SceneError, match="geometry.scale"):
+        critical(slab(), "geometry.scale", angles=16, cells=2)
+
+
+def test_box_eigenvector_regrid():
+    # a flux linear in the box's normalized coordinates is reproduced exactly between the
+    # old cell centres; a flux on the same grid is returned as it is
+    from chainsplit.numerics.transport.box import _regrid
+    def lin(nz, nx):
+        z, x = (np.arange(nz) + 0.5) / nz, (np.arange(nx) + 0.5) / nx
+        return (1 + 2 * z[:, None, None] + 3 * x[None, :, None]) * np.array([1.0, 2.0])[None, None, :]
+    new = _regrid(lin(10, 6), 23, 17)
+    z, x = (np.arange(23) + 0.5) / 23, (np.arange(17) + 0.5) / 17
+    inside = ((z > 0.05) & (z < 0.95))[:, None] & ((x > 1 / 12) & (x < 11 / 12))[None, :]
+    assert np.allclose(new[inside], lin(23, 17)[inside], rtol=1e-12)
+    same = lin(10, 6)
+    assert _regrid(same, 10, 6) is same
