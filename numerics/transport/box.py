@@ -30,7 +30,7 @@ from ..mc.scene import from_dict
 from .angular import AngularGrid, beam
 from .slab import SupercriticalError, critical_size
 
-__all__ = ["BoxSolution", "FIELDS", "box_k", "box_multiplication", "box_critical_scale", "solve_box"]
+__all__ = ["BoxSolution", "FIELDS", "box_k", "box_multiplication", "box_critical_scale", "coarse_mode", "solve_box"]
 
 #: the fields of a box solution (the same names as the Monte Carlo's field tallies)
 FIELDS = ("p", "J_x", "J_z", "sigma_xx", "sigma_xz", "sigma_zz")
@@ -228,7 +228,8 @@ def box_k(scene, ang: AngularGrid, cell: float, half: bool = True) -> float:
     """The multiplication eigenvalue of the scene's box on cells of side about ``cell``
     (``half``: on the symmetric half box where the box allows it)."""
     bx = _grid(scene, ang, cell)
-    return box_multiplication((bx.halved() if half else None) or bx)
+    bx = (bx.halved() if half else None) or bx
+    return box_multiplication(bx, start=coarse_mode(bx))
 
 
 def _beams(scene, bx: _Box):
@@ -261,7 +262,7 @@ def solve_box(scene, ang: AngularGrid, cell: float, tol: float = 1e-10, half: bo
     nx, nz = bx.nx, bx.nz
     hb = bx.halved() if half else None
     slv = hb or bx
-    k = box_multiplication(slv)
+    k = box_multiplication(slv, start=coarse_mode(slv))
     if k >= 1:
         raise SupercriticalError(f"the box ({g.width:g} x {h:g}, lambda = {scene.mean_free_path:.4g}) multiplies: "
                                  f"k = {k:.6f} >= 1, so a fixed source has no steady solution")
@@ -339,6 +340,25 @@ def box_multiplication(bx: _Box, tol: float = 1e-5, start: np.ndarray | None = N
     v = vec[:, 0].real
     v = v if v.sum() >= 0 else -v   # the dominant mode is positive: fix its sign
     return float(val[0].real), v.reshape(bx.shape)
+
+
+#: boxes of fewer cells than this start Arnoldi from a flat vector (a coarse solve would
+#: cost more than it saves)
+COARSE_FROM = 20_000
+
+
+def coarse_mode(bx: _Box, factor: int = 4) -> np.ndarray | None:
+    """The dominant mode of the same box on cells ``factor`` times as large each way, as
+    Arnoldi's start for ``bx`` (None for a box of fewer than :data:`COARSE_FROM` cells).
+
+    The start changes how fast Arnoldi converges, not what to: on ``theory_vs_mc``'s half
+    box (179 x 179 cells, 132 angles) the coarse solve took 0.5 s and the warm one 5.7 s,
+    against 12.5 s from a flat vector, k the same to 6e-6 (Arnoldi's tolerance is 1e-5)."""
+    if bx.nx * bx.nz < COARSE_FROM:
+        return None
+    coarse = _Box(bx.ang, bx.w, bx.h, max(2, bx.nx // factor), max(2, bx.nz // factor), 1.0 / bx.sig,
+                  bx.periodic, bx.mirror)
+    return box_multiplication(coarse, vector=True)[1]
 
 
 def _regrid(psi: np.ndarray, nz: int, nx: int) -> np.ndarray:

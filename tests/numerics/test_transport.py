@@ -347,3 +347,23 @@ def test_box_eigenvector_regrid():
     assert np.allclose(new[inside], lin(23, 17)[inside], rtol=1e-12)
     same = lin(10, 6)
     assert _regrid(same, 10, 6) is same
+
+
+def test_arnoldi_from_the_coarse_mode_converges_to_the_same_k(monkeypatch):
+    # the start changes how fast Arnoldi converges, not what to: k from the mode of a box
+    # with cells 4 times as large against k from a flat vector (both to Arnoldi's 1e-5),
+    # and against k on the whole box (no reflecting face); small boxes get no coarse start
+    from chainsplit.numerics.transport import box as tbox
+    from chainsplit.numerics.transport import solve as tsolve
+    s = _square(150.0)
+    ang = tsolve._angular(s, 32)
+    bx = tbox._grid(s, ang, s.mean_free_path / 4)
+    half = bx.halved()
+    assert tbox.coarse_mode(half) is None          # 34 x 17 cells, below COARSE_FROM
+    monkeypatch.setattr(tbox, "COARSE_FROM", 100)
+    start = tbox.coarse_mode(half)
+    assert start.shape == (half.nz // 4, half.nx // 4, ang.mu.size) and start.min() > -1e-12 * start.max()
+    cold = tbox.box_multiplication(half)
+    warm = tbox.box_multiplication(half, start=start)
+    assert warm == pytest.approx(cold, rel=3e-5)
+    assert warm == pytest.approx(tbox.box_multiplication(bx), rel=3e-5)
