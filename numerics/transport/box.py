@@ -25,8 +25,8 @@ import numpy as np
 from scipy.sparse.linalg import LinearOperator, bicgstab, eigs
 
 from ..jit import kernel
-from ..threads import serial_blas
 from ..mc.scene import from_dict
+from ..threads import serial_blas
 from .angular import AngularGrid, beam
 from .slab import SupercriticalError, critical_size
 
@@ -376,7 +376,7 @@ def _regrid(psi: np.ndarray, nz: int, nx: int) -> np.ndarray:
 
 
 def box_critical_scale(scene, ang: AngularGrid, cell: float, rtol: float = 1e-4, guess: float = 1.0,
-                   half: bool = True) -> tuple[float, float]:
+                       half: bool = True) -> tuple[float, float]:
     """The factor s by which the scene's box, width and height together, is critical (k = 1
     for the box s W x s H, the cells of side about ``cell`` throughout), and the k tolerance
     reached.
@@ -387,9 +387,6 @@ def box_critical_scale(scene, ang: AngularGrid, cell: float, rtol: float = 1e-4,
     about 5 solves, where Brent's method from a bracket [H_c, 4 H_c] took 7 to 8, the
     largest of them on boxes 4 times as wide."""
     g = scene.geometry
-    c0 = float(ang.moments[0])
-    if c0 <= 1:
-        raise ValueError(f"the kernel does not multiply (c_0 = {c0:.6g} <= 1): no critical size")
     last, seen = [None], {}
 
     def k_of(f):
@@ -398,7 +395,8 @@ def box_critical_scale(scene, ang: AngularGrid, cell: float, rtol: float = 1e-4,
             d["geometry"] |= {"width": g.width * f, "height": g.height * f}
             bx = _grid(from_dict(d, scene.name), ang, cell)
             bx = (bx.halved() if half else None) or bx
-            seen[f], last[0] = box_multiplication(bx, start=last[0], vector=True)
+            start = coarse_mode(bx) if last[0] is None else last[0]
+            seen[f], last[0] = box_multiplication(bx, start=start, vector=True)
         return seen[f]
 
-    return critical_size(k_of, c0, guess, 1.1 * guess, rtol, unit=guess)
+    return critical_size(k_of, float(ang.moments[0]), guess, 1.1 * guess, rtol, unit=guess)

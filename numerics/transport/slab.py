@@ -282,10 +282,6 @@ def critical_thickness(ang: AngularGrid, lam: float = 1.0, cells_per_lambda: int
     by doubling and Brent's method took 14 (the same H_c to 1e-8).  Should the secant not
     converge in :data:`SECANT_STEPS` steps, the root is bracketed by doubling from one mean
     free path (or within ``bracket``) and found by Brent's method."""
-    c0 = float(ang.moments[0])
-    if c0 <= 1:
-        raise ValueError(f"the kernel does not multiply (c_0 = {c0:.6g} <= 1): no critical size")
-
     guess, seen = [None], {}   # the last eigenvector (same answer, fewer steps); k by H
 
     def k_of(H):
@@ -295,7 +291,7 @@ def critical_thickness(ang: AngularGrid, lam: float = 1.0, cells_per_lambda: int
         return seen[H]
 
     H0, H1 = bracket or (lam, 2 * lam)
-    return critical_size(k_of, c0, H0, H1, rtol, bracket=bracket, unit=lam)
+    return critical_size(k_of, float(ang.moments[0]), H0, H1, rtol, bracket=bracket, unit=lam)
 
 
 def critical_size(k_of, c0: float, x0: float, x1: float, rtol: float,
@@ -308,7 +304,11 @@ def critical_size(k_of, c0: float, x0: float, x1: float, rtol: float,
     1/(x + 2 z_0): L the diffusion length, z_0 the extrapolation length), until a step is
     below ``rtol`` x; should they not converge in :data:`SECANT_STEPS` steps, the root is
     bracketed by doubling from ``unit`` (or taken within ``bracket``) and found by Brent's
-    method.  ``k_of`` should cache its values: the last one is asked for again."""
+    method.  ``k_of`` should cache its values: the last one is asked for again.  ``c0``: the
+    kernel's a0 (a kernel with c0 <= 1 does not multiply: refused, before any solve)."""
+    if c0 <= 1:
+        raise ValueError(f"the kernel does not multiply (c_0 = {c0:.6g} <= 1): no critical size")
+
     def u(k):
         return (1 / k - 1 / c0) ** -0.5 if 0 < k < c0 else math.nan
 

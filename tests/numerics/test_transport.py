@@ -367,3 +367,8 @@ def test_arnoldi_from_the_coarse_mode_converges_to_the_same_k(monkeypatch):
     warm = tbox.box_multiplication(half, start=start)
     assert warm == pytest.approx(cold, rel=3e-5)
     assert warm == pytest.approx(tbox.box_multiplication(bx), rel=3e-5)
+
+
+def test_a_kernel_that_does_not_multiply_has_no_critical_size():
+    with pytest.raises(ValueError, match="does not multiply"):
+        critical_thickness(grid(3, 16, isotropic_moments(0.9, 4)))
