@@ -409,19 +409,22 @@ def merge_births(a, mu, tab, prune: float = 1e-10):
     distribution); partner bins holding less than ``prune`` of the arrivals are left out.
     Returns (births, merge defects, force dropped below the cutoff)."""
     nth, nf = a.shape
-    return merge_series(a, mu, lambda c, idx, pw: _convolve(c, idx, pw, tab, nth, nf), prune)
+    return merge_series(a, mu, lambda idx, pw: PairMatrix(_pair_rows, nth * nf, (idx, pw, tab, nth, nf)), prune)
 
 
-def merge_series(a, mu, convolve, prune: float = 1e-10):
-    """:func:`merge_births` on any grid: ``convolve(c, idx, pw)`` returns the distribution
-    (flat) of the sum of a chain from ``c`` and a partner from bins ``idx`` with weights
-    ``pw``, and the force it drops below the grid."""
+def merge_series(a, mu, merge, prune: float = 1e-10):
+    """:func:`merge_births` on any grid: ``merge(idx, pw)`` is the merge with partners from
+    bins ``idx`` with weights ``pw`` (a :class:`PairMatrix`), which returns for a
+    distribution ``c`` (flat) the distribution of the sum of a chain from ``c`` and a
+    partner, and the force it drops below the grid.  The partners are the cell's arrivals
+    for every k, so one merge serves the whole series."""
     tot = a.sum()
     out = np.zeros(a.shape)
     pbar = a / tot
     idx = np.flatnonzero(pbar.ravel() > prune)
     pw = pbar.ravel()[idx]
     conv = pbar.ravel().copy()
+    op = merge(idx, pw)
     merge_defects = lost = 0.0
     k = 0
     pk = math.exp(-mu)
@@ -430,13 +433,39 @@ def merge_series(a, mu, convolve, prune: float = 1e-10):
         k += 1
         pk *= mu / k
         tail -= pk
-        conv, dl = convolve(conv, idx, pw)
+        conv, dl = op(conv)
         share = tot * pk / (k + 1)
         out += share * conv.reshape(a.shape)
         lost += share * dl
         merge_defects += share
         conv /= max(conv.sum(), 1e-300)
     return out, merge_defects, lost
+
+
+class PairMatrix:
+    """A merge with fixed partners as a linear map: row i of its matrix is the distribution
+    (flat) of the sum of a chain in bin i and a partner, ``lost[i]`` the force that sum drops
+    below the grid.  A row is built, by ``rows_kernel(rows, mat, lost, *args)`` (one pass
+    through the pair table, as one convolution of a chain in that bin), when a distribution
+    first reaches its bin; a cell's series of k + 1-fold sums then costs one pass for each
+    bin it reaches, not one for every k and bin, and reaches about half of them (measured)."""
+
+    def __init__(self, rows_kernel, size: int, args: tuple):
+        self.rows_kernel, self.args = rows_kernel, args
+        self.mat = np.zeros((size, size))
+        self.lost = np.zeros(size)
+        self.built = np.zeros(size, dtype=bool)
+
+    def __call__(self, c: np.ndarray) -> tuple[np.ndarray, float]:
+        """The distribution of the sum of a chain from ``c`` (flat) and a partner, and the
+        force dropped below the grid; bins of ``c`` holding no more than 1e-10 of its largest
+        are left out."""
+        floor = 1e-10 * c.max()
+        new = np.flatnonzero((c > floor) & ~self.built)
+        if new.size:
+            self.rows_kernel(new, self.mat, self.lost, *self.args)
+            self.built[new] = True
+        return _apply(c, floor, self.mat, self.lost)
 
 
 #: the columns of a pair table (see :func:`_pair_table`)
@@ -480,74 +509,77 @@ def _pair_table(nth: int, f: np.ndarray, lf0: float, per_decade: int) -> np.ndar
     return np.stack([np.broadcast_to(c, (nth, nf, nf)).ravel() for c in cols], axis=1).astype(float)
 
 
-#: the carriers of a convolution are cut into this many blocks, summed in order at the end:
-#: the blocks run in parallel and the result does not depend on the number of threads
+#: the bins a merge's matrix writes are cut into this many blocks, run in parallel, each
+#: adding its sources in order: the result does not depend on the number of threads
 BLOCKS = 16
 
 
 @kernel(parallel=True)
-def _convolve(c, idx, pw, tab, nth, nf):  # pragma: no cover - compiled
-    """The distribution of the sum of a vector from ``c`` (on the grid) and one from the
-    partners (grid bins ``idx`` with weights ``pw``), binned on the grid by the pair
-    table ``tab`` (:func:`_pair_table`); the force below the cutoff is returned apart."""
-    n = c.shape[0]
-    outs = np.zeros((BLOCKS, nth * nf))
-    losts = np.zeros(BLOCKS)
-    floor = 1e-10 * c.max()   # bins holding less than 1e-10 of the largest are left out
+def _pair_rows(rows, mat, lost, idx, pw, tab, nth, nf):  # pragma: no cover - compiled
+    """Rows ``rows`` of a :class:`PairMatrix` on the grid, written into ``mat`` and ``lost``
+    (zero there before): the distribution of the sum of a vector in bin i and one from the
+    partners (grid bins ``idx`` with weights ``pw``), binned on the grid by the pair table
+    ``tab`` (:func:`_pair_table`), and the force below the cutoff apart.  Each row is summed
+    by one thread in partner order, so it does not depend on the number of threads."""
     jth, jfr = idx // nf, idx % nf
+    for r in numba.prange(rows.shape[0]):
+        i = rows[r]
+        out = mat[i]
+        dropped = 0.0
+        ith, ifr = i // nf, i % nf
+        for j in range(pw.shape[0]):
+            d = ith - jth[j]
+            if d < 0:
+                d += nth
+            row = tab[(d * nf + ifr) * nf + jfr[j]]
+            kind = row[KIND]
+            if kind == ZERO:
+                continue
+            wgt = pw[j]
+            if kind == BELOW:
+                dropped += wgt * row[R]
+                continue
+            it = jth[j] + int(row[SHIFT])
+            jf = int(row[JF])
+            qt, pf = row[QT], row[PF]
+            for a in range(2):
+                ia = it + a
+                if ia >= nth:
+                    ia -= nth
+                elif ia < 0:
+                    ia += nth
+                wa = wgt * (qt if a else 1.0 - qt)
+                for b in range(2):
+                    jb = jf + b
+                    if jb < 0:   # b = 0 only (see LOST)
+                        dropped += wa * row[LOST]
+                        continue
+                    if jb >= nf:
+                        jb = nf - 1
+                    out[ia * nf + jb] += wa * (pf if b else 1.0 - pf)
+        lost[i] = dropped
+
+
+@kernel(parallel=True)
+def _apply(c, floor, mat, lost):  # pragma: no cover - compiled
+    """``c @ mat`` and ``c @ lost`` over the bins of ``c`` above ``floor`` (the rows built),
+    by plain loops with the sources in order in each block of targets, so the sums do not
+    depend on the number of threads."""
+    size = c.shape[0]
+    out = np.zeros(mat.shape[1])
     for blk in numba.prange(BLOCKS):
-        # each block writes its own row of outs and losts (no scalar shared by the blocks)
-        out = outs[blk]
-        for i in range(blk * n // BLOCKS, (blk + 1) * n // BLOCKS):
+        lo, hi = blk * out.shape[0] // BLOCKS, (blk + 1) * out.shape[0] // BLOCKS
+        for i in range(size):
             ci = c[i]
             if ci <= floor:
                 continue
-            ith, ifr = i // nf, i % nf
-            for j in range(pw.shape[0]):
-                d = ith - jth[j]
-                if d < 0:
-                    d += nth
-                row = tab[(d * nf + ifr) * nf + jfr[j]]
-                kind = row[KIND]
-                if kind == ZERO:
-                    continue
-                wgt = ci * pw[j]
-                if kind == BELOW:
-                    losts[blk] += wgt * row[R]
-                    continue
-                it = jth[j] + int(row[SHIFT])
-                jf = int(row[JF])
-                qt, pf = row[QT], row[PF]
-                for a in range(2):
-                    ia = it + a
-                    if ia >= nth:
-                        ia -= nth
-                    elif ia < 0:
-                        ia += nth
-                    wa = wgt * (qt if a else 1.0 - qt)
-                    for b in range(2):
-                        jb = jf + b
-                        if jb < 0:   # b = 0 only (see LOST)
-                            losts[blk] += wa * row[LOST]
-                            continue
-                        if jb >= nf:
-                            jb = nf - 1
-                        out[ia * nf + jb] += wa * (pf if b else 1.0 - pf)
-    return sum_blocks(outs, losts)
-
-
-@kernel(inline="always")
-def sum_blocks(outs, losts):  # pragma: no cover - compiled
-    """The blocks' distributions and dropped forces summed in block order, by plain loops
-    (under parallel=True numba would turn np.sum into a reduction whose order depends on
-    the threads): the result does not depend on the number of threads."""
-    total = np.zeros(outs.shape[1])
-    lost = 0.0
-    for blk in range(outs.shape[0]):
-        lost += losts[blk]
-        for k in range(outs.shape[1]):
-            total[k] += outs[blk, k]
-    return total, lost
+            for t in range(lo, hi):
+                out[t] += ci * mat[i, t]
+    dropped = 0.0
+    for i in range(size):
+        if c[i] > floor:
+            dropped += c[i] * lost[i]
+    return out, dropped
 
 
 def solve_scene_extrapolated(scene, grid: MergeGrid = MergeGrid()) -> tuple[MergeSlab, dict]:

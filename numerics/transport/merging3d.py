@@ -27,7 +27,9 @@ its polar angle.
   the azimuths.  A share that falls below the lowest force bin is dropped with its force
   (the cutoff); the 2-D table drops a sum whole when it falls below the grid's lowest edge,
   here the share below it is dropped and the rest kept: both conserve the expected force
-  and differ within one bin of the cutoff.
+  and differ within one bin of the cutoff.  A cell's partners are the same for every k of
+  the Poisson series, so its merge is built once as a matrix over the bins and applied to
+  each k's resultant.
 
 Approximations, all of them resolution: the polar nodes (refining them is the convergence
 check), the force bins, the azimuth points, the Poisson tail truncated where P(K > k) <
@@ -45,10 +47,13 @@ import numba
 import numpy as np
 
 from ..jit import kernel
-from .merging import (BLOCKS, KERNEL_DRAWS, KERNEL_SEED, MergeSlab, check_layer, check_scene, extrapolated,
-                      force_bins, march, merge_series, sum_blocks)
+from .merging import (KERNEL_DRAWS, KERNEL_SEED, MergeSlab, PairMatrix, check_layer, check_scene, extrapolated,
+                      force_bins, march, merge_series)
 
 __all__ = ["SphereGrid", "solve_merging_layer", "solve_scene_3d", "solve_scene_3d_extrapolated"]
+
+#: the most keys of one polar node's pair table counted over all keys (0.4 GB of counts)
+DENSE_KEYS = 50_000_000
 
 
 @dataclass(frozen=True)
@@ -177,10 +182,18 @@ def pair_table(grid: SphereGrid, nf: int) -> tuple[np.ndarray, np.ndarray, np.nd
         span = int(shift.max()) - lo + 1
         key = (np.concatenate([row] * len(parts)) * n + np.concatenate([ith for (ith, _), _ in parts])) * span \
             + (shift - lo)
-        uniq, inv = np.unique(key, return_inverse=True)
-        w = np.bincount(inv, weights=np.concatenate([qt * pf / m for (_, qt), (_, pf) in parts]))
-        keep = w > 0
-        uniq, w = uniq[keep], w[keep]
+        share = np.concatenate([qt * pf / m for (_, qt), (_, pf) in parts])
+        if n * nd * n * span <= DENSE_KEYS:
+            # a count over every possible key takes half the time of np.unique's sort, and
+            # adds each key's shares in the same (input) order: the same weights, bit for bit
+            w = np.bincount(key, weights=share, minlength=n * nd * n * span)
+            uniq = np.flatnonzero(w > 0)
+            w = w[uniq]
+        else:
+            uniq, inv = np.unique(key, return_inverse=True)
+            w = np.bincount(inv, weights=share)
+            keep = w > 0
+            uniq, w = uniq[keep], w[keep]
         rows.append(p1 * n * nd + uniq // (n * span))
         nodes.append((uniq // span) % n)
         shifts.append(uniq % span + lo)
@@ -191,37 +204,33 @@ def pair_table(grid: SphereGrid, nf: int) -> tuple[np.ndarray, np.ndarray, np.nd
 
 
 @kernel(parallel=True)
-def _convolve(c, idx, pw, start, node, shift, wt, fbin, n, nf):  # pragma: no cover - compiled
-    """The distribution of the sum of a chain from ``c`` (polar nodes x force bins) and one
-    from the partners (bins ``idx``, weights ``pw``), by the table of :func:`pair_table`;
-    ``fbin``: the force of the bins below the grid, ``fbin[k]`` for bin -1 - k.  Returns
-    (distribution, force dropped below the grid)."""
-    outs = np.zeros((BLOCKS, n * nf))
-    losts = np.zeros(BLOCKS)
-    floor = 1e-10 * c.max()
+def _pair_rows(rows, mat, lost, idx, pw, start, node, shift, wt, fbin, n, nf):  # pragma: no cover - compiled
+    """Rows ``rows`` of a ``merging.PairMatrix`` on the polar grid, written into ``mat`` and
+    ``lost`` (zero there before): the distribution (polar nodes x force bins, flat) of the
+    sum of a chain in bin i and one from the partners (bins ``idx``, weights ``pw``), by the
+    table of :func:`pair_table`, and the force it drops below the grid; ``fbin``: the force
+    of the bins below the grid, ``fbin[k]`` for bin -1 - k.  Each row is summed by one
+    thread in table order, so it does not depend on the number of threads."""
     jth, jfr = idx // nf, idx % nf
     nd = 2 * nf - 1
-    size = c.shape[0]
-    for blk in numba.prange(BLOCKS):
-        out = outs[blk]
-        for i in range(blk * size // BLOCKS, (blk + 1) * size // BLOCKS):
-            ci = c[i]
-            if ci <= floor:
-                continue
-            p1, f1 = i // nf, i % nf
-            for j in range(pw.shape[0]):
-                jf = jfr[j]
-                row = (p1 * n + jth[j]) * nd + f1 - jf + nf - 1
-                wgt = ci * pw[j]
-                for e in range(start[row], start[row + 1]):
-                    b = jf + shift[e]
-                    if b < 0:
-                        losts[blk] += wgt * wt[e] * fbin[-1 - b]
-                        continue
-                    if b >= nf:
-                        b = nf - 1
-                    out[node[e] * nf + b] += wgt * wt[e]
-    return sum_blocks(outs, losts)
+    for r in numba.prange(rows.shape[0]):
+        i = rows[r]
+        p1, f1 = i // nf, i % nf
+        out = mat[i]
+        dropped = 0.0
+        for j in range(pw.shape[0]):
+            jf = jfr[j]
+            row = (p1 * n + jth[j]) * nd + f1 - jf + nf - 1
+            wgt = pw[j]
+            for e in range(start[row], start[row + 1]):
+                b = jf + shift[e]
+                if b < 0:
+                    dropped += wgt * wt[e] * fbin[-1 - b]
+                    continue
+                if b >= nf:
+                    b = nf - 1
+                out[node[e] * nf + b] += wgt * wt[e]
+        lost[i] = dropped
 
 
 def merge_births(a: np.ndarray, mu: float, table, fbin: np.ndarray, prune: float = 1e-10):
@@ -229,7 +238,7 @@ def merge_births(a: np.ndarray, mu: float, table, fbin: np.ndarray, prune: float
     P(K = k), the arrival the carrier with probability 1/(k + 1), the merged chain the
     resultant of k + 1 arrivals.  Returns (births, merge defects, force dropped)."""
     n, nf = a.shape
-    return merge_series(a, mu, lambda c, idx, pw: _convolve(c, idx, pw, *table, fbin, n, nf), prune)
+    return merge_series(a, mu, lambda idx, pw: PairMatrix(_pair_rows, n * nf, (idx, pw, *table, fbin, n, nf)), prune)
 
 
 def solve_merging_layer(law, theta_max: float, height: float, lam: float, rho: float, spacing: float,

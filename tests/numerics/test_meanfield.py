@@ -305,7 +305,11 @@ def test_tabulated_convolution_is_the_direct_binning_of_every_pair():
     # the same numbers whatever the number of threads
     import numba
 
-    from chainsplit.numerics.transport.merging import _convolve, _pair_table
+    from chainsplit.numerics.transport.merging import PairMatrix, _pair_rows, _pair_table
+
+    def _convolve(c, idx, pw, tab, nth, nf):   # as the solver merges: the partners' matrix applied to c
+        return PairMatrix(_pair_rows, nth * nf, (idx, pw, tab, nth, nf))(c)
+
     nth, nf, per_decade, lf0 = 15, 7, 2, -2.0
     theta = -math.pi + (np.arange(nth) + 0.5) * 2 * math.pi / nth
     f = 10 ** (lf0 + (np.arange(nf) + 0.5) / per_decade)

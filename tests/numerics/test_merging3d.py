@@ -8,10 +8,17 @@ from scipy.integrate import quad
 from chainsplit.numerics.laws import get_law
 from chainsplit.numerics.mc.scene import from_dict
 from chainsplit.numerics.transport import transport
-from chainsplit.numerics.transport.merging3d import (SphereGrid, _convolve, pair_table, solve_merging_layer,
+from chainsplit.numerics.transport.merging import PairMatrix
+from chainsplit.numerics.transport.merging3d import (SphereGrid, _pair_rows, pair_table, solve_merging_layer,
                                                      solve_scene_3d)
 
 LAW = get_law("independent-angles")
+
+
+def _convolve(c, idx, pw, start, node, shift, wt, fbin, n, nf):
+    """The sum of a chain from ``c`` and a partner from bins ``idx`` (weights ``pw``), as the
+    solver computes it: the partners' matrix applied to ``c``."""
+    return PairMatrix(_pair_rows, n * nf, (idx, pw, start, node, shift, wt, fbin, n, nf))(c)
 
 
 def _layer(h: float):
@@ -112,6 +119,47 @@ def test_convolution_is_the_same_on_any_number_of_threads():
     finally:
         numba.set_num_threads(n0)
     assert np.array_equal(one[0], got[0]) and one[1] == got[1]
+
+
+def _merge_written_out(c, idx, pw, table, fbin, n, nf):
+    """Every (chain bin, partner) pair through its table row, summed by plain Python: a sum at
+    or above the top bin is kept in it, one below the grid dropped with its force."""
+    start, node, shift, wt = table
+    out, lost = np.zeros(c.size), 0.0
+    for i in np.flatnonzero(c):
+        p1, f1 = divmod(int(i), nf)
+        for j, w in zip(idx, pw):
+            p2, f2 = divmod(int(j), nf)
+            row = (p1 * n + p2) * (2 * nf - 1) + f1 - f2 + nf - 1
+            for e in range(start[row], start[row + 1]):
+                b = f2 + shift[e]
+                if b < 0:
+                    lost += c[i] * w * wt[e] * fbin[-1 - b]
+                else:
+                    out[node[e] * nf + min(b, nf - 1)] += c[i] * w * wt[e]
+    return out, lost
+
+
+def test_the_partners_matrix_is_the_sum_over_the_table_written_out():
+    # one matrix applied twice, as a cell's series does: first to a distribution with empty
+    # bins (their rows not built), then to one that fills them (built then)
+    g = SphereGrid(7, per_decade=2)
+    nf = 6
+    table = pair_table(g, nf)
+    rng = np.random.default_rng(11)
+    idx = np.sort(rng.choice(g.n_polar * nf, 12, replace=False))
+    pw = rng.random(idx.size)
+    fbin = 10.0 ** ((-0.5 - np.arange(40)) / g.per_decade)
+    merge = PairMatrix(_pair_rows, g.n_polar * nf, (idx, pw, *table, fbin, g.n_polar, nf))
+    first = rng.random(g.n_polar * nf)
+    first[rng.random(first.size) < 0.3] = 0.0
+    for c in (first, rng.random(g.n_polar * nf)):
+        want, want_lost = _merge_written_out(c, idx, pw, table, fbin, g.n_polar, nf)
+        got, lost = merge(c)
+        assert want_lost > 0 and want[nf - 1::nf].sum() > 0   # both edges of the grid are reached
+        assert got == pytest.approx(want, rel=1e-13, abs=1e-15 * want.max())
+        assert lost == pytest.approx(want_lost, rel=1e-13)
+    assert merge.built.all()
 
 
 def test_bad_grids_and_scenes_are_refused_by_name():
