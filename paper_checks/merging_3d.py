@@ -36,7 +36,7 @@ FIELDS_3D, SAMPLES_3D, MF_SAMPLES_3D, SWEEPS_3D, SEED_3D = 4, 256, 128, 12, 4800
 #: the deterministic grids: polar nodes (their intervals halved twice) at 4 and at 8 force bins a
 #: decade, force bins a decade (doubled twice) on the coarsest nodes, and the nodes extrapolated
 #: from NODES_3D at 4 bins a decade (97, SphereGrid's most, halves the error of 17, 33, 65 and
-#: decides the network's residual: docs/physics.md section 9; 146 s at h = 200, 386 s at h = 400)
+#: decides the network's residual: docs/physics.md section 9; 59 s at h = 200, 90 s at h = 400)
 ANGLES_3D, BINS_3D, NODES_3D = (17, 33, 65), (4, 8, 16), (33, 65, 97)
 GRIDS_3D = tuple(sorted({(k, b) for k in ANGLES_3D for b in BINS_3D[:2]} | {(ANGLES_3D[0], b) for b in BINS_3D}
                         | {(k, BINS_3D[0]) for k in NODES_3D}))
