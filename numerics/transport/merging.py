@@ -448,7 +448,8 @@ class PairMatrix:
     below the grid.  A row is built, by ``rows_kernel(rows, mat, lost, *args)`` (one pass
     through the pair table, as one convolution of a chain in that bin), when a distribution
     first reaches its bin; a cell's series of k + 1-fold sums then costs one pass for each
-    bin it reaches, not one for every k and bin, and reaches about half of them (measured)."""
+    bin it reaches, not one for every k and bin (measured: a 3-D layer's series reaches 46-59 %
+    of the bins, a 2-D slab's a median of 92 %)."""
 
     def __init__(self, rows_kernel, size: int, args: tuple):
         self.rows_kernel, self.args = rows_kernel, args
