@@ -332,11 +332,11 @@ def box_multiplication(bx: _Box, tol: float = 1e-5, start: np.ndarray | None = N
     to.  With ``vector`` the result is (k, the eigenvector as (nz, nx, n)) for the next
     guess."""
     v0 = np.ones(int(np.prod(bx.shape))) if start is None else _regrid(start, bx.nz, bx.nx).ravel()
-    op = bx.operator(generation=True)
+    res = eigs(bx.operator(generation=True), k=1, which="LM", ncv=12, tol=tol, maxiter=3000, v0=v0,
+               return_eigenvectors=vector)
     if not vector:
-        val = eigs(op, k=1, which="LM", ncv=12, tol=tol, maxiter=3000, v0=v0, return_eigenvectors=False)
-        return float(val[0].real)
-    val, vec = eigs(op, k=1, which="LM", ncv=12, tol=tol, maxiter=3000, v0=v0)
+        return float(res[0].real)
+    val, vec = res
     v = vec[:, 0].real
     v = v if v.sum() >= 0 else -v   # the dominant mode is positive: fix its sign
     return float(val[0].real), v.reshape(bx.shape)
