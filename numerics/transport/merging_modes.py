@@ -18,7 +18,8 @@ next order broadens them diffusively.  This module measures both on the same equ
 * **the linearized operator**: the Jacobian ``J = db/dA`` there, by central differences;
   a disturbance ``v exp(i k x + s z)`` of the chain length per unit area obeys
   ``(s cos(theta) + i k sin(theta)) v = (J - 1) v / lam`` (free flights of mean lam ending
-  at defects, births where they end), a generalized eigenproblem for s at each k;
+  at defects, births where they end), an eigenproblem for s at each k, solved in real
+  arithmetic through the state's mirror symmetry (:class:`MirrorForm`);
 * **the modes**: at k = 0 two eigenvalues are zero but for the grid's conservation error
   and the cutoff's leak (the two components of the force flux; the uniform states turned
   and scaled), the rest are the fast relaxations of the chain number and of the
@@ -37,14 +38,13 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.linalg as sla
 import sympy as sp
 
 from ...theory import merging_hydro
 from .merging import MergeGrid, _births, _pair_table, _split_kernel, force_bins
 
-__all__ = ["KS", "UniformState", "Modes", "uniform_state", "uniform_state_scene", "jacobian", "spectrum",
-           "hydrodynamic_pair", "modes", "stress_weights"]
+__all__ = ["KS", "UniformState", "Modes", "MirrorForm", "uniform_state", "uniform_state_scene", "jacobian",
+           "mirror_form", "spectrum", "hydrodynamic_pair", "modes", "stress_weights"]
 
 #: the wavenumbers (1/lam) on which c and D_h are fitted: small against the slowest
 #: non-hydrodynamic rate (about 0.12/lam at theta_M = 30 deg) divided by c, large against
@@ -89,6 +89,73 @@ def stress_weights(state: UniformState) -> tuple[np.ndarray, np.ndarray, np.ndar
     sx = np.repeat(np.sin(state.theta), nf)
     fw = np.tile(state.f, state.theta.size)
     return cz, sx, fw * cz ** 2, fw * sx ** 2
+
+
+@dataclass
+class MirrorForm:
+    """The disturbances' operator ``M(k) = C^-1 (J - 1 - i k S)`` in real arithmetic.
+
+    The uniform state is symmetric about the vertical, so ``J`` commutes with the mirror
+    ``theta -> -theta``, as ``C`` does, while ``S`` changes sign under it.  A disturbance
+    ``v = u_s + i u_a`` with ``u_s`` real and mirror-symmetric and ``u_a`` real and
+    antisymmetric is mapped by ``M(k)`` to another such vector, by the real matrix
+    ``[[A_ss, k L_sa], [-k L_as, A_aa]]`` on its coordinates in ``Q``, an orthonormal basis of
+    the symmetric bins (its first ``ns`` columns) and of the antisymmetric ones.  Those vectors
+    span every complex disturbance, so ``M(k)`` has that matrix's eigenvalues, and its
+    eigenvectors are ``T w`` with ``T a = Q_s a_s + i Q_a a_a``.  A real eigenproblem costs a
+    third to a quarter of a complex one of the same size (n = 2500: 5.8 s against 20.4 s).
+
+    ``base`` is ``Q^T C^-1 (J - 1) Q`` (its two diagonal blocks), ``lateral`` ``Q^T C^-1 S Q``
+    (its two off-diagonal blocks).
+    """
+
+    Q: np.ndarray
+    ns: int
+    base: np.ndarray
+    lateral: np.ndarray
+
+    def matrix(self, k: float) -> np.ndarray:
+        """The real matrix of ``M(k)`` (k in 1/lam)."""
+        m, ns = self.base.copy(), self.ns
+        m[:ns, ns:] += k * self.lateral[:ns, ns:]
+        m[ns:, :ns] -= k * self.lateral[ns:, :ns]
+        return m
+
+    def coords(self, v: np.ndarray) -> np.ndarray:
+        """The coordinates ``a`` of a disturbance ``v`` (``T a = v``)."""
+        return np.concatenate([self.Q[:, :self.ns].T @ v, -1j * (self.Q[:, self.ns:].T @ v)])
+
+    def weights(self, g: np.ndarray) -> np.ndarray:
+        """The row ``g_r`` with ``g_r . a = g . (T a)`` for a row ``g`` on the bins (a stress weight)."""
+        return np.concatenate([self.Q[:, :self.ns].T @ g, 1j * (self.Q[:, self.ns:].T @ g)])
+
+
+def mirror_form(state: UniformState, J: np.ndarray) -> MirrorForm:
+    """:class:`MirrorForm` of the state's operator with the Jacobian ``J`` (n x n)."""
+    nth, nf = state.A.shape
+    n = nth * nf
+    if J.shape != (n, n):
+        raise ValueError(f"J has shape {J.shape}: the state has {n} bins, so ({n}, {n}) is needed")
+    mirror = np.arange(n).reshape(nth, nf)[::-1].ravel()
+    # J commutes with the mirror but for its finite differences' rounding (1e-9 of its largest
+    # entry on 31 x 4), which would leave the real form: held to it
+    sym = 0.5 * (J + J[np.ix_(mirror, mirror)])
+    idx = np.arange(n)
+    fixed, lo = idx[idx == mirror], idx[idx < mirror]
+    ns = fixed.size + lo.size
+    Q = np.zeros((n, n))
+    Q[fixed, np.arange(fixed.size)] = 1.0
+    r = math.sqrt(0.5)
+    cols_s, cols_a = fixed.size + np.arange(lo.size), ns + np.arange(lo.size)
+    Q[lo, cols_s] = Q[mirror[lo], cols_s] = r
+    Q[lo, cols_a], Q[mirror[lo], cols_a] = r, -r
+    cz, sx, _, _ = stress_weights(state)
+    base = Q.T @ ((sym - np.eye(n)) / cz[:, None]) @ Q
+    lateral = Q.T @ ((sx / cz)[:, None] * Q)
+    # the blocks that the symmetry makes zero are zero but for rounding
+    base[:ns, ns:] = base[ns:, :ns] = 0.0
+    lateral[:ns, :ns] = lateral[ns:, ns:] = 0.0
+    return MirrorForm(Q=Q, ns=ns, base=base, lateral=lateral)
 
 
 def _flux(A: np.ndarray, theta: np.ndarray, f: np.ndarray, comp: str = "zz") -> float:
@@ -215,9 +282,11 @@ def spectrum(state: UniformState, J: np.ndarray, k: float) -> np.ndarray:
     wavenumber ``k`` (1/lam, >= 0), sorted by magnitude."""
     if not (math.isfinite(k) and k >= 0):
         raise ValueError(f"k = {k!r} is not allowed: a finite number >= 0 (units of 1/lam)")
-    cz, sx, _, _ = stress_weights(state)
-    ev = sla.eig(J - np.eye(J.shape[0]) - 1j * k * np.diag(sx), np.diag(cz), right=False)
-    ev = ev[np.isfinite(ev)]
+    return _rates(mirror_form(state, J), k)
+
+
+def _rates(form: MirrorForm, k: float) -> np.ndarray:
+    ev = np.linalg.eigvals(form.matrix(k))
     return ev[np.argsort(np.abs(ev))]
 
 
@@ -225,7 +294,11 @@ def hydrodynamic_pair(state: UniformState, J: np.ndarray, k: float) -> tuple[com
     """The two eigenvalues of :func:`spectrum` nearest zero (the force flux's modes), the one
     with Im s >= 0 first.  They are the pair only while it is slower than every other mode: up
     to k of about 0.1/lam at theta_M = 30 deg (on 11 x 2 a real mode is slower from 0.2/lam)."""
-    a, b = spectrum(state, J, k)[:2]
+    return _pair(spectrum(state, J, k))
+
+
+def _pair(rates: np.ndarray) -> tuple[complex, complex]:
+    a, b = rates[:2]
     return (a, b) if a.imag >= b.imag else (b, a)
 
 
@@ -265,9 +338,10 @@ def modes(state: UniformState, J: np.ndarray | None = None, ks=KS) -> Modes:
     t0 = time.perf_counter()
     if J is None:
         J = jacobian(state)
-    at0 = spectrum(state, J, 0.0)
+    form = mirror_form(state, J)
+    at0 = _rates(form, 0.0)
     s0 = tuple(at0[:2])
-    pairs = [hydrodynamic_pair(state, J, k) for k in ks]
+    pairs = [_pair(_rates(form, k)) for k in ks]
     kk = np.array(ks)
     # the pair's sum and product are those of a 2 x 2 problem: s^2 - (S0 - 2 D_h k^2) s
     # + (P0 + c^2 k^2 + ...) = 0; S0 and P0 (the k = 0 rates, the grid's conservation error

@@ -49,7 +49,7 @@ import sympy as sp
 from scipy.optimize import brentq
 
 from ...theory import merging_hydro
-from .merging_modes import UniformState, stress_weights
+from .merging_modes import UniformState, mirror_form, stress_weights
 
 __all__ = ["SOURCES", "Overload", "overload", "stress_weights"]
 
@@ -166,7 +166,8 @@ def overload(state: UniformState, J: np.ndarray, source: str = "chain", kmax: fl
         depth (x = 0) needs fewer than the profile's flanks (96 nodes on [0, 2] / lam fit the
         profile at 60-80 lam to 1-3 %, at 100 lam only to 10 %)
 
-    Cost: one eigenproblem of size n per node (panels x order of them).
+    Cost: one eigenproblem of size n per node (panels x order of them), in real arithmetic
+    (``merging_modes.MirrorForm``: the state and both sources are symmetric about the vertical).
     """
     n = state.A.size
     if source not in SOURCES:
@@ -179,21 +180,21 @@ def overload(state: UniformState, J: np.ndarray, source: str = "chain", kmax: fl
     if J.shape != (n, n):
         raise ValueError(f"J has shape {J.shape}: the state has {n} bins, so ({n}, {n}) is needed")
     t0 = time.perf_counter()
-    cz, sx, gzz, gxx = stress_weights(state)
-    jump = _source(state, source) / cz
+    cz, _, gzz, gxx = stress_weights(state)
+    form = mirror_form(state, J)
+    jump = form.coords(_source(state, source) / cz)
+    wzz, wxx = form.weights(gzz), form.weights(gxx)
     xg, wg = np.polynomial.legendre.leggauss(order)
     edges = np.linspace(0.0, kmax, panels + 1)
     half = np.diff(edges) / 2
     ks = ((edges[:-1] + half)[:, None] + half[:, None] * xg[None, :]).ravel()
     wk = (half[:, None] * wg[None, :]).ravel()
-    base = (J - np.eye(n)) / cz[:, None]
-    lateral = np.diag(sx / cz)
 
     def decaying_modes(kv):
-        s, W = np.linalg.eig(base - 1j * kv * lateral)
+        s, W = np.linalg.eig(form.matrix(kv))
         coef = np.linalg.solve(W, jump)
         neg = s.real < 0
-        return s[neg], coef[neg] * (gzz @ W[:, neg]), coef[neg] * (gxx @ W[:, neg])
+        return s[neg], coef[neg] * (wzz @ W[:, neg]), coef[neg] * (wxx @ W[:, neg])
 
     rates, amp_zz, amp_xx, decaying = [], [], [], n
     for kv in ks:

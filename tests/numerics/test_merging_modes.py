@@ -81,6 +81,41 @@ def test_modes_travel_at_the_closures_slope(coarse):
             assert (a.real, a.imag) == pytest.approx((b.real, -b.imag), abs=1e-6)
 
 
+def _complex_operator(st, J, k):
+    """``C^-1 (J - 1 - i k S)`` written out in complex arithmetic, on the raw Jacobian."""
+    cz, sx, _, _ = mm.stress_weights(st)
+    return (J - np.eye(cz.size) - 1j * k * np.diag(sx)) / cz[:, None]
+
+
+@pytest.mark.parametrize("nth", [11, 15])
+def test_the_real_form_is_the_complex_operator(coarse, nth):
+    """The mirror-adapted real matrix has the complex operator's eigenvalues, and ``T``
+    carries its eigenvectors to the complex operator's: ``M (T w) = s (T w)`` to 1e-8 of the
+    spectrum's scale (the only change is the Jacobian held mirror-symmetric: its raw
+    asymmetry is 4e-10 of its largest entry on 11 angles).  A sign error in the lateral
+    blocks or a wrong mirror fails both."""
+    st, J = coarse[nth]
+    form = mm.mirror_form(st, J)
+    assert form.Q.T @ form.Q == pytest.approx(np.eye(J.shape[0]), abs=1e-14)
+    for k in (0.0, 0.05, 0.7):
+        M = _complex_operator(st, J, k)
+        ref = np.linalg.eigvals(M)
+        s, W = np.linalg.eig(form.matrix(k))
+        scale = np.abs(ref).max()
+        # each eigenvalue against the nearest of the other set, both ways (sorting would pair
+        # a conjugate pair's members crosswise where their real parts tie to rounding)
+        gap = np.abs(s[:, None] - ref[None, :])
+        assert max(gap.min(axis=0).max(), gap.min(axis=1).max()) < 1e-8 * scale
+        ns = form.ns
+        TW = form.Q[:, :ns] @ W[:ns] + 1j * (form.Q[:, ns:] @ W[ns:])
+        assert np.abs(M @ TW - TW * s).max() < 1e-8 * scale * np.abs(TW).max()
+    # coords and weights are T's inverse and T's transpose
+    v = np.random.default_rng(7).normal(size=J.shape[0]) + 0j
+    a = form.coords(v)
+    g = np.random.default_rng(8).normal(size=J.shape[0])
+    assert form.weights(g) @ a == pytest.approx(g @ v, rel=1e-12)
+
+
 @pytest.mark.parametrize("kw, name", [({"cutoff": 0.0}, "cutoff"), ({"flux": -1.0}, "flux"),
                                       ({"chain_force": 2.0}, "chain_force"), ({"restore": "both"}, "restore"),
                                       ({"tol": 0.5}, "tol"), ({"max_iter": 0}, "max_iter")])
