@@ -51,7 +51,7 @@ from .network_stats import ANGLE_BINS, FORCE_EDGES, MAX_INCOMING, bottom_force_h
 from .scene import Scene
 from .tallies import ChunkTally, score_exit
 
-__all__ = ["FIELD_STREAM", "UNIT", "MeanField", "cells", "prepare", "simulate_chunk"]
+__all__ = ["FIELD_STREAM", "UNIT", "MeanField", "cells", "field_from_grid", "prepare", "simulate_chunk"]
 
 UNIT = 64            # samples per random stream
 FIELD_STREAM = 2 ** 40   # spawn key of the field's random stream (far from any unit's)
@@ -202,6 +202,60 @@ def prepare(scene: Scene, seed: int, workers: int = 1) -> MeanField:
         if pool:
             pool.shutdown()
     return MeanField(nx, nz, mu, *_pack(groups), tuple(history))
+
+
+def field_from_grid(scene: Scene, x_edges: np.ndarray, z_edges: np.ndarray, mu: np.ndarray, arrivals: np.ndarray,
+                    theta: np.ndarray, f: np.ndarray, partners: int = 4096, seed: int = 0) -> MeanField:
+    """The field of a 2-D scene's cells taken from another solution of the same equation
+    (the deterministic box's, ``numerics.transport.merging_box``), to run the DSMC on it:
+    if that solution is self-consistent, so is the field, and the DSMC's exchange vanishes.
+
+    Parameters
+    ----------
+    scene : a 2-D mean-field scene; its field cells (:func:`cells`) are the field's
+    x_edges, z_edges : the solution's column edges (units of a, x from -w to w) and row edges
+        (from the top), increasing, covering the box
+    mu : (rows, columns), the mean number of other chains at a defect in each cell
+    arrivals : (rows, columns, angles, force bins), the chains arriving in each cell by bin
+        (any normalization: only each cell's shares are used)
+    theta : angle bins (radians from the vertical, down positive, x to the right);  f : force bins
+    partners : force vectors drawn per field cell from its arrivals (an integer >= 1)
+    seed : the draws' seed (an integer >= 0)
+
+    Each field cell's mu is the area average of the solution's cells over it, and its
+    partners are drawn from the arrivals of the solution's cells it overlaps, weighted by
+    the overlap, each at its bin's direction and force (``f (sin theta, cos theta)``).
+    """
+    if scene.medium.kind != "mean-field" or scene.geometry.dim != 2:
+        raise ValueError(f"field_from_grid takes a 2-D mean-field scene (got medium.kind = {scene.medium.kind!r}, "
+                         f"geometry.dim = {scene.geometry.dim})")
+    if isinstance(partners, bool) or not isinstance(partners, int) or partners < 1:
+        raise ValueError(f"partners = {partners!r} is not allowed: an integer >= 1")
+    x_edges, z_edges = np.asarray(x_edges, float), np.asarray(z_edges, float)
+    mu, arrivals = np.asarray(mu, float), np.asarray(arrivals, float)
+    shape = (z_edges.size - 1, x_edges.size - 1)
+    if mu.shape != shape or arrivals.shape != shape + (len(theta), len(f)):
+        raise ValueError(f"mu {mu.shape} and arrivals {arrivals.shape} are not allowed: the edges give {shape} cells, "
+                         f"so {shape} and {shape + (len(theta), len(f))}")
+    nx, nz = cells(scene)
+    box = Box.from_scene(scene)
+
+    def overlap(mine, theirs):
+        lo = np.maximum(mine[:-1, None], theirs[None, :-1])
+        return np.clip(np.minimum(mine[1:, None], theirs[None, 1:]) - lo, 0.0, None)
+
+    ox = overlap(np.linspace(-box.half_width, box.half_width, nx + 1), x_edges)
+    oz = overlap(np.linspace(0.0, box.height, nz + 1), z_edges)
+    field_mu = (oz @ mu @ ox.T) / np.outer(oz.sum(axis=1), ox.sum(axis=1))
+    weights = np.einsum("ab,cd,bdtf->actf", oz, ox, arrivals).reshape(nz * nx, -1)
+    th = np.asarray(theta, float)[:, None]
+    vec = np.stack([np.sin(th) * f, np.cos(th) * f, np.zeros((th.size, len(f)))], axis=-1).reshape(-1, 3)
+    rng = np.random.default_rng(seed)
+    groups = []
+    for w in weights:
+        tot = w.sum()
+        groups.append(vec[rng.choice(w.size, size=partners, p=w / tot)] if tot > 0 else np.zeros((0, 3)))
+    return MeanField(nx, nz, field_mu.ravel(), *_pack(groups), ())
 
 
 def _pack(groups: list) -> tuple[np.ndarray, np.ndarray]:

@@ -197,7 +197,7 @@ class RunResult:
 
 def run(scene: Scene, samples: int, seed: int | None = None, workers: int = 1,
         out: str | Path | None = None, resume: bool = False, chunk: int | None = None,
-        executor: Executor | None = None, progress: bool = False) -> RunResult:
+        executor: Executor | None = None, progress: bool = False, field=None) -> RunResult:
     """Simulate ``samples`` samples of ``scene``.
 
     Parameters
@@ -212,6 +212,10 @@ def run(scene: Scene, samples: int, seed: int | None = None, workers: int = 1,
         (on resume: the stored run's)
     executor : any ``concurrent.futures.Executor`` (e.g. a dask client's executor)
     progress : show a tqdm progress bar on stderr
+    field : a mean-field scene's field to run on instead of the one the engine prepares from
+        the seed (a ``meanfield.MeanField``, e.g. a deterministic solution's,
+        ``meanfield.field_from_grid``); such a run is not saved (``out`` must be None), since
+        its seed alone does not remake it
     """
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
         raise ValueError(f"samples must be an integer >= 1, got {samples!r}")
@@ -221,6 +225,9 @@ def run(scene: Scene, samples: int, seed: int | None = None, workers: int = 1,
         seed = int(np.random.SeedSequence().entropy % (2 ** 63))
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    if field is not None and (scene.medium.kind != "mean-field" or out is not None):
+        raise ValueError(f"field is not allowed here (medium.kind = {scene.medium.kind!r}, out = {out!r}): a given "
+                         "field runs a mean-field scene in memory only (out = None)")
     if scene.kernel.kind != "law":
         raise ValueError(f"kernel.kind = {scene.kernel.kind!r} is for the transport solver only: the Monte Carlo "
                          "engines split chains with the law of [splitting]")
@@ -249,7 +256,11 @@ def run(scene: Scene, samples: int, seed: int | None = None, workers: int = 1,
     # what every chunk shares (the mean field), made once from the seed: a resumed run
     # remakes the same one
     eng = engine(scene)
-    field = eng.prepare(scene, seed, workers) if hasattr(eng, "prepare") else None
+    if field is None:
+        field = eng.prepare(scene, seed, workers) if hasattr(eng, "prepare") else None
+    elif (field.nx, field.nz) != eng.cells(scene):
+        raise ValueError(f"the field's cells ({field.nx}, {field.nz}) are not allowed: the scene's field grid is "
+                         f"{eng.cells(scene)} (medium.mf_cells)")
 
     def finish(i, res, sec):
         done[i] = (res, sec)

@@ -73,7 +73,11 @@ class MergeBox:
     ``dropped_force`` (below the cutoff, and the merges of the cells under ``floor``);
     ``passes``, ``change`` (the last change of mu), ``history`` per pass (change of mu,
     bottom, sides, top, dropped), ``converged``, ``force_error`` as in ``MergeSlab``;
-    ``mirrored``: solved on the right half with a mirror at x = 0 and unfolded."""
+    ``mirrored``: solved on the right half with a mirror at x = 0 and unfolded; ``theta``
+    (angle bins from the vertical, down positive) and ``f`` (force bins) of the grid, and
+    ``arrivals`` the chains arriving in each cell by bin, (rows, columns, angles, force
+    bins), per unit of the whole load (the population a cell's merges draw from; None in
+    a solution made before they were kept)."""
 
     x: np.ndarray
     z: np.ndarray
@@ -94,6 +98,9 @@ class MergeBox:
     force_error: float = 0.0
     sigma_xz: np.ndarray | None = None
     mirrored: bool = False
+    theta: np.ndarray | None = None
+    f: np.ndarray | None = None
+    arrivals: np.ndarray | None = None
 
     def width(self, window: float = 3.0) -> float:
         """RMS half-width sqrt(<x^2>) of the bottom profile on ``|x| <= window h`` (units of a)."""
@@ -379,12 +386,14 @@ def solve_merging_box(law, theta_max: float, height: float, width: float, lam: f
         whole = 2 * load
         mu, merge, sxx, szz, prof = (np.concatenate([v[..., ::-1], v], axis=-1) for v in (mu, merge, sxx, szz, prof))
         sxz = np.concatenate([-sxz[:, ::-1], sxz], axis=1)
+        # the left half's chains are the mirror images: columns and directions reversed
+        arrivals = np.concatenate([arrivals[:, ::-1, ::-1], arrivals], axis=1)
     return MergeBox(x=x, z=(np.arange(nz) + 0.5) * dz, mu=mu, merge=merge, sigma_xx=sxx / whole,
                     sigma_zz=szz / whole, sigma_xz=sxz / whole, bottom=prof / whole,
                     bottom_integral=forces[0], side_force=forces[1], top_force=forces[2], dropped_force=forces[3],
                     passes=passes, change=change, seconds=time.perf_counter() - t0, history=tuple(history),
                     converged=bool(change <= tol and dforce <= tol_force), force_error=float(dforce),
-                    mirrored=mirror)
+                    mirrored=mirror, theta=theta, f=f, arrivals=arrivals / whole)
 
 
 class _Memo:

@@ -331,3 +331,64 @@ def test_tabulated_convolution_is_the_direct_binning_of_every_pair():
     finally:
         numba.set_num_threads(n0)
     assert np.array_equal(one[0], got) and one[1] == lost
+
+
+def _given_field_scene(cells="[4, 3]"):
+    return from_dict({"geometry": {"width": 200.0, "height": 60.0}, "source": {"kind": "two-chains"},
+                      "medium": {"kind": "mean-field", "mf_samples": 24, "mf_cells": [int(v) for v in cells[1:-1].split(",")]},
+                      "effects": {"merging": True, "small_forces": "cutoff", "cutoff": 1e-4}}, "box")
+
+
+def test_a_given_field_is_the_solutions_cells_averaged_and_drawn():
+    """``field_from_grid``: a field cell's mu is the area average of the solution's cells
+    over it (here 2 x 2 finer cells, then columns that straddle the field's), and its
+    partners are drawn from the bins of the solution's arrivals it overlaps, in proportion,
+    each at its bin's force vector f (sin theta, cos theta)."""
+    from chainsplit.numerics.mc.meanfield import field_from_grid
+    sc = _given_field_scene()
+    rng = np.random.default_rng(5)
+    theta, f = np.array([-0.4, 0.3]), np.array([0.01, 0.1, 1.0])
+    mu = rng.uniform(0.2, 1.5, (6, 8))
+    arr = np.zeros((6, 8, 2, 3))
+    arr[:2, :2, 1, 2] = 3.0                                  # field cell (0, 0): one bin only
+    arr[2:4, 2:4] = rng.uniform(0.0, 1.0, (2, 2, 2, 3))      # field cell (1, 1): a mixture
+    fld = field_from_grid(sc, np.linspace(-100, 100, 9), np.linspace(0, 60, 7), mu, arr, theta, f, 4000, seed=2)
+    assert (fld.nx, fld.nz) == (4, 3)
+    blocks = mu.reshape(3, 2, 4, 2).mean(axis=(1, 3))
+    np.testing.assert_allclose(fld.mu.reshape(3, 4), blocks, rtol=1e-13)
+    one = fld.partners[fld.start[0]:fld.start[1]]
+    np.testing.assert_allclose(one, np.tile([math.sin(0.3), math.cos(0.3), 0.0], (4000, 1)), rtol=1e-13)
+    assert fld.start[2] == fld.start[1]                       # a cell with no arrivals has no partners
+    mixed = fld.partners[fld.start[5]:fld.start[6]]
+    w = arr[2:4, 2:4].sum(axis=(0, 1)).ravel()
+    p = w / w.sum()
+    vec = np.stack([np.sin(theta)[:, None] * f, np.cos(theta)[:, None] * f], -1).reshape(-1, 2)
+    counts = np.array([np.sum(np.all(np.isclose(mixed[:, :2], v, rtol=1e-12, atol=0), axis=1)) for v in vec])
+    assert counts.sum() == 4000
+    assert np.all(np.abs(counts - 4000 * p) <= 5 * np.sqrt(4000 * p * (1 - p)))   # multinomial, 5 sigma
+    # columns that straddle the field's: 3 solution columns under 4 field columns
+    fld3 = field_from_grid(sc, np.linspace(-100, 100, 4), np.linspace(0, 60, 2), np.array([[0.3, 0.9, 1.2]]),
+                           np.ones((1, 3, 2, 3)), theta, f, 10)
+    cut = -100 + 200 / 3                                      # the first solution column's right edge
+    np.testing.assert_allclose(fld3.mu.reshape(3, 4)[:, 0], 0.3, rtol=1e-13)      # inside it
+    np.testing.assert_allclose(fld3.mu.reshape(3, 4)[:, 1], ((cut + 50) * 0.3 - cut * 0.9) / 50, rtol=1e-13)
+
+
+def test_a_run_on_a_given_field_uses_it_and_refuses_what_it_cannot_keep(tmp_path):
+    from chainsplit.numerics.mc.meanfield import field_from_grid
+    sc = _given_field_scene()
+    fld = field_from_grid(sc, np.linspace(-100, 100, 5), np.linspace(0, 60, 4), np.full((3, 4), 0.7),
+                          np.ones((3, 4, 1, 1)), np.array([0.0]), np.array([0.02]), 50)
+    r = run(sc, 64, seed=4, field=fld)
+    np.testing.assert_array_equal(r.data["mf_mu"], np.full((3, 4), 0.7))
+    assert r.summary()["ledger_residual"] < 1e-10
+    with pytest.raises(ValueError, match="field"):
+        run(sc, 64, seed=4, field=fld, out=tmp_path / "r")
+    with pytest.raises(ValueError, match="cells"):
+        run(_given_field_scene("[2, 3]"), 64, seed=4, field=fld)
+    with pytest.raises(ValueError, match="partners"):
+        field_from_grid(sc, np.linspace(-100, 100, 5), np.linspace(0, 60, 4), np.ones((3, 4)), np.ones((3, 4, 1, 1)),
+                        np.array([0.0]), np.array([0.02]), 0)
+    with pytest.raises(ValueError, match="arrivals"):
+        field_from_grid(sc, np.linspace(-100, 100, 5), np.linspace(0, 60, 4), np.ones((3, 4)), np.ones((3, 3, 1, 1)),
+                        np.array([0.0]), np.array([0.02]))

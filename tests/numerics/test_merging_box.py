@@ -69,6 +69,13 @@ def test_periodic_box_under_a_uniform_load_is_the_slab():
     assert box.dropped_force == pytest.approx(slab.dropped_force, abs=1e-12)
     assert box.side_force == 0.0
     assert box.sigma_xx.sum() / box.sigma_zz.sum() == pytest.approx(slab.sigma_xx.sum() / slab.sigma_zz.sum(), rel=1e-10)
+    # the arrivals kept (per unit load) are what mu and the stress are made of
+    load = sum(b.count * b.force for b in beams)
+    dz = H / box.z.size
+    assert box.arrivals.shape == (box.z.size, nx, box.theta.size, box.f.size)
+    assert np.max(np.abs(box.arrivals.sum(axis=(2, 3)) * load / (RHO * dx * dz) - box.mu)) < 1e-12
+    szz = LAM * np.einsum("jitf,t,f->ji", box.arrivals, np.cos(box.theta) ** 2, box.f) / (dx * dz)
+    assert np.max(np.abs(szz - box.sigma_zz)) < 1e-12 * np.max(box.sigma_zz)
 
 
 def test_point_load_in_a_thin_box_closes_its_ledger_and_loses_force_at_the_walls():
@@ -117,7 +124,7 @@ def test_mirrored_half_box_is_the_whole_box(source):
                               sc.effects.cutoff, replace(grid, f_max=4.0 * F), symmetric_kernel=True, **kw)
     assert half.x.size == whole.x.size == 4 and half.passes == whole.passes
     assert np.max(np.abs(half.x - whole.x)) < 1e-12
-    for key in ("mu", "merge", "sigma_xx", "sigma_zz", "sigma_xz", "bottom"):
+    for key in ("mu", "merge", "sigma_xx", "sigma_zz", "sigma_xz", "bottom", "arrivals"):
         a, b = getattr(half, key), getattr(whole, key)
         assert np.max(np.abs(a - b)) < 1e-12 * np.max(np.abs(b)), key
     for key in ("bottom_integral", "side_force", "top_force", "dropped_force"):
