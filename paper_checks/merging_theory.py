@@ -219,7 +219,7 @@ def run(ctx: Context) -> list[Check]:
 
 
 #: the grid of the hydrodynamic modes (full run only): 31 angles and 4 force bins a decade (the
-#: Jacobian is 1240 evaluations of a cell's births: about a minute)
+#: Jacobian is 1240 evaluations of a cell's births: about 15 s)
 MODES_GRID = (31, 4)
 #: the wavenumbers of the overload's whole response: 12 Gauss-Legendre panels on [0, 2] / lam (8
 #: nodes each; [0, 3] on 24 panels moves the split depth by 0.02 lam for a chain one force bin
@@ -296,8 +296,9 @@ def _overload(ctx: Context) -> Check:
         f"lambda, {ov['split_two']:.2f} through 2); z* = {m['z_star_lambda']:.2f} lambda; the source's lateral-stress "
         f"deficit (k = 0, against the slow mode's ratio {ov['ratio']:.5f}): I1 = {ov['I1']:.4f} lambda, "
         f"M1 = {ov['M1']:.3f} lambda^2, so z0 = {ov['z0']:.2f} lambda and V0 = {ov['V0']:.2f} lambda^2; the delayed "
-        f"crossover {ov['predicted']:.2f} lambda, {ov['split'] - ov['predicted']:+.2f} lambda from the split (the "
-        f"modes' dispersion beyond k^2 and the transient at k > 0, which the delay leaves out). "
+        f"crossover {ov['predicted']:.2f} lambda, {ov['split'] - ov['predicted']:+.2f} lambda from the split on this "
+        f"grid, a distance that shrinks as the grid is refined (to zero within its error on six grids up to "
+        f"121 x 4 and 31 x 16, where the split itself converges to about 28 lambda: docs/physics.md section 9). "
         f"Problem well posed (decaying modes = downward bins): {ov['well_posed']}; {ov['seconds']:.0f} s",
         derived=f"z* = {m['z_star_lambda']:.2f} lambda, delayed crossover {ov['predicted']:.2f} lambda")
 

@@ -224,7 +224,7 @@ def field_from_grid(scene: Scene, x_edges: np.ndarray, z_edges: np.ndarray, mu: 
 
     Each field cell's mu is the area average of the solution's cells over it, and its
     partners are drawn from the arrivals of the solution's cells it overlaps, weighted by
-    the overlap, each at its bin's direction and force (``f (sin theta, cos theta)``).
+    the overlap, each at its bin's force vector: ``f sin(theta)`` along x, ``f cos(theta)`` down.
     """
     if scene.medium.kind != "mean-field" or scene.geometry.dim != 2:
         raise ValueError(f"field_from_grid takes a 2-D mean-field scene (got medium.kind = {scene.medium.kind!r}, "

@@ -334,8 +334,8 @@ def test_tabulated_convolution_is_the_direct_binning_of_every_pair():
 
 
 def _given_field_scene(cells="[4, 3]"):
-    return from_dict({"geometry": {"width": 200.0, "height": 60.0}, "source": {"kind": "two-chains"},
-                      "medium": {"kind": "mean-field", "mf_samples": 24, "mf_cells": [int(v) for v in cells[1:-1].split(",")]},
+    medium = {"kind": "mean-field", "mf_samples": 24, "mf_cells": [int(v) for v in cells[1:-1].split(",")]}
+    return from_dict({"geometry": {"width": 200.0, "height": 60.0}, "source": {"kind": "two-chains"}, "medium": medium,
                       "effects": {"merging": True, "small_forces": "cutoff", "cutoff": 1e-4}}, "box")
 
 
