@@ -44,6 +44,7 @@ from typing import NamedTuple
 import numpy as np
 from numba.np.random.random_methods import buffered_bounded_lemire_uint32
 
+from ..bins import overlap
 from ..jit import kernel
 from ..sampling import W1, W2, child_dirs
 from .geometry import Box, source_chains, wall_distance
@@ -240,12 +241,8 @@ def field_from_grid(scene: Scene, x_edges: np.ndarray, z_edges: np.ndarray, mu: 
     nx, nz = cells(scene)
     box = Box.from_scene(scene)
 
-    def overlap(mine, theirs):
-        lo = np.maximum(mine[:-1, None], theirs[None, :-1])
-        return np.clip(np.minimum(mine[1:, None], theirs[None, 1:]) - lo, 0.0, None)
-
-    ox = overlap(np.linspace(-box.half_width, box.half_width, nx + 1), x_edges)
-    oz = overlap(np.linspace(0.0, box.height, nz + 1), z_edges)
+    ox = overlap(np.linspace(-box.half_width, box.half_width, nx + 1), x_edges[:-1], x_edges[1:])
+    oz = overlap(np.linspace(0.0, box.height, nz + 1), z_edges[:-1], z_edges[1:])
     field_mu = (oz @ mu @ ox.T) / np.outer(oz.sum(axis=1), ox.sum(axis=1))
     weights = np.einsum("ab,cd,bdtf->actf", oz, ox, arrivals).reshape(nz * nx, -1)
     th = np.asarray(theta, float)[:, None]

@@ -18,6 +18,7 @@ import sympy as sp
 from scipy.optimize import brentq
 
 from ..angles import parse_angle
+from ..bins import overlap
 from ..mc.scene import Scene, SceneError, apply_override, from_dict
 from .angular import cell_grid, grid, isotropic_moments, law_moments
 from .box import box_critical_scale, box_k, solve_box
@@ -179,7 +180,7 @@ class TransportResult:
         overlap), per unit length: how the Monte Carlo's bottom tally bins it."""
         d = self.x[1] - self.x[0]
         lo, hi = self.x - d / 2, self.x + d / 2
-        over = np.clip(np.minimum(hi[None, :], edges[1:, None]) - np.maximum(lo[None, :], edges[:-1, None]), 0, None)
+        over = overlap(edges, lo, hi)
         collided = self.bottom_profile.copy()
         out = np.zeros(edges.size - 1)
         for x, f in self.bottom_hits or []:   # a beam's hit is a point: into the bin that holds it
@@ -190,12 +191,11 @@ class TransportResult:
     def cell_average(self, name: str, x_edges: np.ndarray, z_edges: np.ndarray) -> np.ndarray:
         """A box field averaged over the cells of another grid (by area of overlap), shape
         (len(z_edges) - 1, len(x_edges) - 1): how a Monte Carlo field tally bins it."""
-        def overlap(centres, edges):
+        def shares(centres, edges):
             d = centres[1] - centres[0]
-            lo, hi = centres - d / 2, centres + d / 2
-            o = np.clip(np.minimum(hi[None, :], edges[1:, None]) - np.maximum(lo[None, :], edges[:-1, None]), 0, None)
+            o = overlap(edges, centres - d / 2, centres + d / 2)
             return o / o.sum(axis=1, keepdims=True)
-        return overlap(self.z, z_edges) @ self.fields[name] @ overlap(self.x, x_edges).T
+        return shares(self.z, z_edges) @ self.fields[name] @ shares(self.x, x_edges).T
 
     def summary(self) -> dict:
         """The JSON record (``chainsplit transport --json``)."""
