@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numba
@@ -168,7 +169,8 @@ def _shares(s_th: np.ndarray, s_f: np.ndarray, per_decade: int):
 
 def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: float, spacing: float,
                        chain_force: float, cutoff: float, grid: MergeGrid = MergeGrid(), tol: float = 2e-3,
-                       max_passes: int = 40, tol_force: float = 2e-3) -> MergeSlab:
+                       max_passes: int = 40, tol_force: float = 2e-3,
+                       start: Callable[[np.ndarray, np.ndarray, int], np.ndarray] | None = None) -> MergeSlab:
     """The laterally uniform layer under a comb of vertical chains ``spacing`` apart, each
     carrying ``chain_force``, absorbing top and bottom.
 
@@ -183,6 +185,9 @@ def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: fl
     grid : MergeGrid;  tol : change of mu, and ``tol_force`` the estimated distance of each
     force leaving from its limit (per unit of the load), below which the passes end;
     max_passes : int >= 1
+    start : None, or ``start(theta, f, nz)`` returning the first pass's arrivals of chains
+        born within each cell (see :func:`march`), for angle bins ``theta`` (radians from
+        the vertical), force bins ``f`` and ``nz`` depth cells
     """
     check_layer(height, lam, rho, spacing, chain_force, cutoff, grid, tol, tol_force, max_passes)
     t0 = time.perf_counter()
@@ -198,7 +203,7 @@ def solve_merging_slab(law, theta_max: float, height: float, lam: float, rho: fl
     phi_top = np.zeros((nth, f.size))
     phi_top[nth // 2, j0] = 1.0 / spacing
     m = march(np.cos(theta), f, phi_top, lambda a, mu: _births(a, mu, kth, kf, kw, f, tab, grid.per_decade),
-              height / nz, nz, lam, rho, tol, tol_force, max_passes)
+              height / nz, nz, lam, rho, tol, tol_force, max_passes, None if start is None else start(theta, f, nz))
     return m.solution(np.sin(theta), np.cos(theta), t0)
 
 
@@ -245,13 +250,21 @@ class March:
 
 
 def march(c: np.ndarray, f: np.ndarray, phi_top: np.ndarray, births, dz: float, nz: int, lam: float, rho: float,
-          tol: float, tol_force: float, max_passes: int) -> March:
+          tol: float, tol_force: float, max_passes: int, start: np.ndarray | None = None) -> March:
     """The passes of the depth march (the module's docstring), in 2-D or 3-D alike.
 
     ``c``: cos theta of the angle bins; ``f``: the force bins; ``phi_top``: the load's chains
     entering through the top face, per unit width (2-D) or area (3-D), by (angle, force bin);
-    ``births(a, mu)``: a cell's births from its arrivals, as :func:`_births` returns them."""
+    ``births(a, mu)``: a cell's births from its arrivals, as :func:`_births` returns them;
+    ``start``: the first pass's arrivals of chains born within each cell, (nz, angles, force
+    bins) per unit width or area, >= 0 (None: none, the solvers' start; another start
+    asks whether the passes reach the same solution from another population)."""
     nth, nf = phi_top.shape
+    if start is not None:
+        start = np.asarray(start, float)
+        if start.shape != (nz, nth, nf) or not np.all(np.isfinite(start)) or np.any(start < 0):
+            raise ValueError(f"start: shape {start.shape} is not allowed: finite arrivals >= 0 of shape "
+                             f"(nz, angles, force bins) = {(nz, nth, nf)}")
     ac = np.abs(c)
     with np.errstate(divide="ignore"):   # a horizontal bin (3-D) never leaves its cell: E = 0
         E = np.exp(-dz / (lam * ac))[:, None]
@@ -259,7 +272,7 @@ def march(c: np.ndarray, f: np.ndarray, phi_top: np.ndarray, births, dz: float, 
     down = (c > 0)[:, None]
     fz = c[:, None] * f[None, :]
     load = float(np.sum(phi_top * fz))
-    lag_within = np.zeros((nz, nth, nf))
+    lag_within = np.zeros((nz, nth, nf)) if start is None else start.copy()
     lag_up = np.zeros((nz, nth, nf))
     mu = np.zeros(nz)
     change, passes, dforce = np.inf, 0, np.inf

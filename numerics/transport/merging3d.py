@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numba
@@ -243,7 +244,8 @@ def merge_births(a: np.ndarray, mu: float, table, fbin: np.ndarray, prune: float
 
 def solve_merging_layer(law, theta_max: float, height: float, lam: float, rho: float, spacing: float,
                         chain_force: float, cutoff: float, grid: SphereGrid = SphereGrid(), tol: float = 2e-3,
-                        max_passes: int = 40, tol_force: float = 2e-3, merging: bool = True) -> MergeSlab:
+                        max_passes: int = 40, tol_force: float = 2e-3, merging: bool = True,
+                        start: Callable[[np.ndarray, np.ndarray, int], np.ndarray] | None = None) -> MergeSlab:
     """The laterally uniform 3-D layer under a square lattice of vertical chains ``spacing``
     apart, each carrying ``chain_force``, absorbing top and bottom.
 
@@ -255,6 +257,9 @@ def solve_merging_layer(law, theta_max: float, height: float, lam: float, rho: f
     grid : SphereGrid;  tol, tol_force, max_passes : as in ``merging.solve_merging_slab``
     merging : False: every arrival splits, the linear equation of the annealed medium (the
         scene's ``effects.merging = false``; a check of the grid against the linear solver)
+    start : None, or ``start(theta, f, nz)`` returning the first pass's arrivals of chains
+        born within each cell, per unit area (``merging.march``), for polar nodes ``theta``
+        (radians from the vertical), force bins ``f`` and ``nz`` depth cells
 
     Returns
     -------
@@ -287,7 +292,8 @@ def solve_merging_layer(law, theta_max: float, height: float, lam: float, rho: f
         return out + merged, tot * p0, merge_defects, lost + lost_m
 
     nz = max(2, int(round(height / (grid.dz_over_lambda * lam))))
-    m = march(np.cos(theta), f, phi_top, births, height / nz, nz, lam, rho, tol, tol_force, max_passes)
+    m = march(np.cos(theta), f, phi_top, births, height / nz, nz, lam, rho, tol, tol_force, max_passes,
+              None if start is None else start(theta, f, nz))
     return m.solution(np.sin(theta) / math.sqrt(2), np.cos(theta), t0)   # <n_x^2> = sin^2 / 2
 
 

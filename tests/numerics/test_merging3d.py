@@ -173,3 +173,28 @@ def test_bad_grids_and_scenes_are_refused_by_name():
                                   "effects": {"merging": True, "small_forces": "cutoff", "cutoff": 1e-5}}, "x"))
     with pytest.raises(ValueError, match="cutoff"):
         solve_merging_layer(LAW, 0.5, 50.0, 11.4, 0.028, 4.0, 1e-3, 1e-2)
+
+
+def test_the_3d_passes_reach_one_solution_from_a_population_of_flat_chains():
+    # as the 2-D slab's test (test_meanfield): horizontal chains of large force in every cell
+    # below 0.2 h (those the DSMC's outlying 3-D fields were rich in; each node stands for all
+    # azimuths, so the start has no net lateral force) end in the solution reached from no
+    # population, and the start is used
+    lam, rho, chain_f = 11.4, 0.028, 1 / 625
+    args = (LAW, math.radians(30), 40.0, lam, rho, 4.0, chain_f, 1e-4, SphereGrid(9, per_decade=2))
+    kw = {"tol": 1e-6, "tol_force": 1e-6, "max_passes": 200}
+    base = solve_merging_layer(*args, **kw)
+
+    def start(theta, f, nz):
+        s = np.zeros((nz, theta.size, f.size))
+        s[nz // 5:, np.argmin(np.abs(theta - math.pi / 2)), np.argmin(np.abs(np.log(f / (100 * chain_f))))] = (
+            8 * base.mu.max() * rho * 40.0 / nz)
+        return s
+    flat = solve_merging_layer(*args, **kw, start=start)
+    assert base.converged and flat.converged
+    assert flat.history[0][0] > base.history[0][0] + 0.2
+    assert np.max(np.abs(flat.mu - base.mu)) < 1e-4
+    assert abs(flat.bottom_integral - base.bottom_integral) < 1e-5
+    deep = base.z > 16.0
+    assert flat.sigma_xx[deep].sum() / flat.sigma_zz[deep].sum() == pytest.approx(
+        base.sigma_xx[deep].sum() / base.sigma_zz[deep].sum(), rel=1e-4)
