@@ -258,13 +258,36 @@ def test_passes_run_until_the_force_leaving_is_converged():
         assert abs(getattr(s, key) - getattr(tight, key)) < 2 * s.force_error + 2e-4, key
 
 
+def flat_chain_start(arrivals: float, height: float, force: float):
+    """A ``start`` for the mean-field solvers: every cell below 0.2 h holds ``arrivals`` per
+    unit width (area in 3-D) per unit depth, in the angle bin (polar node) nearest horizontal
+    (in 2-D moving +x), at the force bin nearest ``force``."""
+    def start(theta, f, nz):
+        s = np.zeros((nz, theta.size, f.size))
+        s[nz // 5:, np.argmin(np.abs(theta - math.pi / 2)), np.argmin(np.abs(np.log(f / force)))] = (
+            arrivals * height / nz)
+        return s
+    return start
+
+
+def assert_same_solution(base, flat, deep):
+    """``flat`` (a solution from another start) is ``base`` to the tolerances 1e-6 the two
+    were solved to, and its start was used (its first pass moves mu by far more)."""
+    assert base.converged and flat.converged
+    assert flat.history[0][0] > base.history[0][0] + 0.2
+    assert np.max(np.abs(flat.mu - base.mu)) < 1e-4
+    for key in ("bottom_integral", "top_force", "dropped_force"):
+        assert abs(getattr(flat, key) - getattr(base, key)) < 1e-5, key
+    assert flat.sigma_xx[deep].sum() / flat.sigma_zz[deep].sum() == pytest.approx(
+        base.sigma_xx[deep].sum() / base.sigma_zz[deep].sum(), rel=1e-4)   # the tolerances leave 1.5e-5
+
+
 def test_the_passes_reach_one_solution_from_a_population_of_flat_chains():
     # the DSMC's outlying fields (docs/physics.md section 9) are rich in nearly flat chains
     # of large force that carry a net lateral force: started from such a population (every
     # cell below 0.2 h holds 8 times the deep arrivals again, in the bin nearest horizontal
     # moving +x, each with 100 times the load's chain force), the passes end in the solution
-    # reached from no population, to the tolerance; and the start is used (its first pass
-    # moves mu by far more than the plain start's first pass does)
+    # reached from no population, to the tolerance; and the start is used
     from chainsplit.numerics.laws import get_law
     from chainsplit.numerics.transport.merging import MergeGrid, solve_merging_slab
     rho, chain_f = 0.028, 0.008
@@ -272,21 +295,8 @@ def test_the_passes_reach_one_solution_from_a_population_of_flat_chains():
             MergeGrid(11, 2, dz_over_lambda=0.5))
     kw = {"tol": 1e-6, "tol_force": 1e-6, "max_passes": 200}
     base = solve_merging_slab(*args, **kw)
-
-    def start(theta, f, nz):
-        s = np.zeros((nz, theta.size, f.size))
-        s[nz // 5:, np.argmin(np.abs(theta - math.pi / 2)), np.argmin(np.abs(np.log(f / (100 * chain_f))))] = (
-            8 * base.mu.max() * rho * 60.0 / nz)
-        return s
-    flat = solve_merging_slab(*args, **kw, start=start)
-    assert base.converged and flat.converged
-    assert flat.history[0][0] > base.history[0][0] + 0.2
-    assert np.max(np.abs(flat.mu - base.mu)) < 1e-4
-    for key in ("bottom_integral", "top_force", "dropped_force"):
-        assert abs(getattr(flat, key) - getattr(base, key)) < 1e-5, key
-    deep = base.z > 24.0
-    assert flat.sigma_xx[deep].sum() / flat.sigma_zz[deep].sum() == pytest.approx(
-        base.sigma_xx[deep].sum() / base.sigma_zz[deep].sum(), rel=1e-4)   # the tolerances leave 1.5e-5
+    flat = solve_merging_slab(*args, **kw, start=flat_chain_start(8 * base.mu.max() * rho, 60.0, 100 * chain_f))
+    assert_same_solution(base, flat, base.z > 24.0)
     with pytest.raises(ValueError, match="start"):
         solve_merging_slab(*args, start=lambda theta, f, nz: -np.ones((nz, theta.size, f.size)))
     with pytest.raises(ValueError, match="start"):

@@ -12,6 +12,8 @@ from chainsplit.numerics.transport.merging import PairMatrix
 from chainsplit.numerics.transport.merging3d import (SphereGrid, _pair_rows, pair_table, solve_merging_layer,
                                                      solve_scene_3d)
 
+from .test_meanfield import assert_same_solution, flat_chain_start
+
 LAW = get_law("independent-angles")
 
 
@@ -184,17 +186,5 @@ def test_the_3d_passes_reach_one_solution_from_a_population_of_flat_chains():
     args = (LAW, math.radians(30), 40.0, lam, rho, 4.0, chain_f, 1e-4, SphereGrid(9, per_decade=2))
     kw = {"tol": 1e-6, "tol_force": 1e-6, "max_passes": 200}
     base = solve_merging_layer(*args, **kw)
-
-    def start(theta, f, nz):
-        s = np.zeros((nz, theta.size, f.size))
-        s[nz // 5:, np.argmin(np.abs(theta - math.pi / 2)), np.argmin(np.abs(np.log(f / (100 * chain_f))))] = (
-            8 * base.mu.max() * rho * 40.0 / nz)
-        return s
-    flat = solve_merging_layer(*args, **kw, start=start)
-    assert base.converged and flat.converged
-    assert flat.history[0][0] > base.history[0][0] + 0.2
-    assert np.max(np.abs(flat.mu - base.mu)) < 1e-4
-    assert abs(flat.bottom_integral - base.bottom_integral) < 1e-5
-    deep = base.z > 16.0
-    assert flat.sigma_xx[deep].sum() / flat.sigma_zz[deep].sum() == pytest.approx(
-        base.sigma_xx[deep].sum() / base.sigma_zz[deep].sum(), rel=1e-4)
+    flat = solve_merging_layer(*args, **kw, start=flat_chain_start(8 * base.mu.max() * rho, 40.0, 100 * chain_f))
+    assert_same_solution(base, flat, base.z > 16.0)
