@@ -263,8 +263,9 @@ def march(c: np.ndarray, f: np.ndarray, phi_top: np.ndarray, births, dz: float, 
     if start is not None:
         start = np.asarray(start, float)
         if start.shape != (nz, nth, nf) or not np.all(np.isfinite(start)) or np.any(start < 0):
-            raise ValueError(f"start: shape {start.shape} is not allowed: finite arrivals >= 0 of shape "
-                             f"(nz, angles, force bins) = {(nz, nth, nf)}")
+            low = float(np.nanmin(start)) if start.size else math.nan
+            raise ValueError(f"start (shape {start.shape}, smallest {low:g}) is not allowed: finite arrivals >= 0 "
+                             f"of shape (nz, angles, force bins) = {(nz, nth, nf)}")
     ac = np.abs(c)
     with np.errstate(divide="ignore"):   # a horizontal bin (3-D) never leaves its cell: E = 0
         E = np.exp(-dz / (lam * ac))[:, None]
