@@ -32,7 +32,10 @@ theta_M mu settles long before the force does (docs/physics.md §9).
 
 Approximations, all of them resolution: forces on the grid's bin centres (the grid's
 bins are the error; refining it is the convergence check), Poisson tail truncated where
-P(K > k) < 1e-6, partner bins holding less than 1e-10 of the arrivals left out.  Forces below the cutoff are dropped, as in the Monte Carlo.
+P(K > k) < 1e-6, partner bins holding less than 1e-10 of the arrivals left out.  Forces below the
+cutoff are dropped, as in the Monte Carlo, to within half a force bin: the grid puts the load's
+chain force at a bin centre, so its lowest edge lies within half a bin of the cutoff, and the
+number of a point load's chains, split down to the cutoff, follows that edge (docs/physics.md §9).
 """
 from __future__ import annotations
 
