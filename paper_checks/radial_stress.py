@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import sympy as sp
 
 from chainsplit.numerics.mc.scene import load
 from chainsplit.theory import flamant, scale_free
@@ -75,6 +76,24 @@ def window_sums(fields: dict, x: np.ndarray, z: np.ndarray, lam: float, windows)
     return np.array(out)
 
 
+def shape_sums(sigma_zz: np.ndarray, x: np.ndarray, z: np.ndarray, lam: float, windows) -> np.ndarray:
+    """The vertical stress's shape in the fan, per window (rows ``lo`` lambda <= z < ``hi``
+    lambda): the sums over ``|x|`` <= z of sigma_zz u^2 (u = x / z) and of sigma_zz, and the
+    sum of sigma_zz over the core ``|u|`` < 1/4; returns (windows, 3).  Their ratios are the
+    sigma_zz-weighted mean <u^2> and the core's share, which a profile of fixed shape keeps
+    at every depth (Flamant's: 0.2220 and 0.3736 in the continuum).  ``sigma_zz`` per cell
+    (nz, nx) at column centres ``x`` and row centres ``z``."""
+    X, Z = np.meshgrid(x, z)
+    u = X / Z
+    out = []
+    for lo, hi in windows:
+        win = (Z >= lo * lam) & (Z < hi * lam)
+        fan = win & (np.abs(u) <= 1)
+        out.append([(sigma_zz[fan] * u[fan] ** 2).sum(), sigma_zz[fan].sum(),
+                    sigma_zz[win & (np.abs(u) < 0.25)].sum()])
+    return np.array(out)
+
+
 def jackknife(per_run: np.ndarray, stat) -> tuple[float, float]:
     """``stat`` of the runs' summed tallies, and its jackknife error over the runs (each
     left out in turn): independent runs make the error include every correlation between
@@ -99,6 +118,13 @@ def _flamant_fan_ratio() -> float:
     return float((pol["sigma_thetatheta"] / pol["sigma_rr"]).subs({flamant.x: 0.3, flamant.z: 1.0, flamant.P: 1}))
 
 
+def _flamant_sigma_zz(x: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """The derived elastic field's sigma_zz (unit load) at the cell centres, (z.size, x.size)."""
+    f = sp.lambdify((flamant.x, flamant.z), flamant.stress()["sigma_zz"].subs(flamant.P, 1), "numpy")
+    X, Z = np.meshgrid(x, z)
+    return np.broadcast_to(f(X, Z), X.shape).astype(float)
+
+
 def _scale_free_shear() -> str:
     """(s_rtheta, s_thetatheta) of every scale-free half-plane field, from the derivation."""
     rad = scale_free.radial()
@@ -118,17 +144,23 @@ def run(ctx: Context) -> list[Check]:
     for i in range(k):
         r = ctx.runs.run(sc, n, seed=SEED + i, workers=2)
         f = {name: r.field(name).mean for name in ("sigma_xx", "sigma_zz", "sigma_xz")}
-        per.append(window_sums(f, x, z, lam, windows))
+        per.append(np.hstack([window_sums(f, x, z, lam, windows), shape_sums(f["sigma_zz"], x, z, lam, windows)]))
         unsettled += int(np.sum(r.per_sample("unsettled")))
     per = np.array(per)
     fan = [jackknife(per, lambda t, j=j: t[j, 0] / t[j, 1]) for j in range(len(windows))]
     axis = [jackknife(per, lambda t, j=j: t[j, 2] / t[j, 3]) for j in range(len(windows))]
+    u2 = [jackknife(per, lambda t, j=j: t[j, 4] / t[j, 5]) for j in range(len(windows))]
+    core = [jackknife(per, lambda t, j=j: t[j, 6] / t[j, 5]) for j in range(len(windows))]
+    fl = shape_sums(_flamant_sigma_zz(x, z), x, z, lam, windows)
     # the deepest window against the one above it: their difference per left-out run
     fall, fall_err = jackknife(per, lambda t: t[-2, 0] / t[-2, 1] - t[-1, 0] / t[-1, 1])
     status = decide(fall, fall_err)
     elastic = _flamant_fan_ratio()
     said = "; ".join(f"{lo}-{hi} lambda: {m:.4f} +- {e:.4f} (axis sigma_xx/sigma_zz {a:.4f} +- {ae:.4f})"
                      for (lo, hi), (m, e), (a, ae) in zip(windows, fan, axis))
+    shape_said = "; ".join(f"{lo}-{hi} lambda: {m:.4f} +- {e:.4f} ({fl[j, 0] / fl[j, 1]:.4f}), {c:.3f} +- {ce:.3f} "
+                           f"({fl[j, 2] / fl[j, 1]:.3f})"
+                           for j, ((lo, hi), (m, e), (c, ce)) in enumerate(zip(windows, u2, core)))
     fig = _figure(ctx, windows, fan, axis, elastic, h, k * n)
     return [Check(
         "radial_stress: the point load's stress approaches the elastic half-plane's",
@@ -143,7 +175,10 @@ def run(ctx: Context) -> list[Check]:
             f"{lam:.1f} a), {k} independent runs of {n} samples (seeds {SEED}-{SEED + k - 1}, {unsettled} "
             f"samples unsettled), fields on {CELL:g}-a cells; in the fan |x| <= z: {said}. A chain "
             "network's stress is positive semi-definite: it can be radial only where its chains line up with "
-            "the radius. " + _TREND[status] + f" Any scale-free response is radial too, whatever the medium "
+            "the radius. " + _TREND[status] + " The vertical stress's shape in the fan, <(x/z)^2> weighted by "
+            f"sigma_zz and the share of |x| < z/4, against Flamant's on the same cells: {shape_said} (a hoop "
+            "stress beside a shape near Flamant's is the shape's drift with depth: theory.scale_free). Any "
+            "scale-free response is radial too, whatever the medium "
             f"(theory.scale_free: with sigma = (P/r) s(theta), equilibrium and a free surface give s_rtheta, "
             f"s_thetatheta = {_scale_free_shear()}), so a ratio that does not fall approaches no elastic law "
             "of any anisotropy and no hyperbolic one at these depths. The mean-field equation's deterministic "
@@ -155,7 +190,10 @@ def run(ctx: Context) -> list[Check]:
                  f"{windows[-1][0]}-{windows[-1][1]} lambda, where Flamant's field has 0")
         if status == "FAIL" else "",
         extra={"height": h, "runs": k, "samples_per_run": n, "seeds": [SEED + i for i in range(k)],
-               "windows_lambda": windows, "fan_ratio": fan, "axis_ratio": axis})]
+               "windows_lambda": windows, "fan_ratio": fan, "axis_ratio": axis,
+               "fan_mean_u2": u2, "fan_core_share": core,
+               "flamant_mean_u2": [float(v) for v in fl[:, 0] / fl[:, 1]],
+               "flamant_core_share": [float(v) for v in fl[:, 2] / fl[:, 1]]})]
 
 
 def _figure(ctx: Context, windows, fan, axis, elastic: float, h: float, samples: int):
