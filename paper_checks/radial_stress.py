@@ -19,12 +19,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import sympy as sp
 
 from chainsplit.numerics.mc.scene import load
 from chainsplit.theory import flamant, scale_free
 
 from .common import Check, decide, plt, save, stamp
+from .common import elastic as flamant_zz
 from .simulations import Context
 
 SEED = 4700
@@ -118,13 +118,6 @@ def _flamant_fan_ratio() -> float:
     return float((pol["sigma_thetatheta"] / pol["sigma_rr"]).subs({flamant.x: 0.3, flamant.z: 1.0, flamant.P: 1}))
 
 
-def _flamant_sigma_zz(x: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """The derived elastic field's sigma_zz (unit load) at the cell centres, (z.size, x.size)."""
-    f = sp.lambdify((flamant.x, flamant.z), flamant.stress()["sigma_zz"].subs(flamant.P, 1), "numpy")
-    X, Z = np.meshgrid(x, z)
-    return np.broadcast_to(f(X, Z), X.shape).astype(float)
-
-
 def _scale_free_shear() -> str:
     """(s_rtheta, s_thetatheta) of every scale-free half-plane field, from the derivation."""
     rad = scale_free.radial()
@@ -151,7 +144,7 @@ def run(ctx: Context) -> list[Check]:
     axis = [jackknife(per, lambda t, j=j: t[j, 2] / t[j, 3]) for j in range(len(windows))]
     u2 = [jackknife(per, lambda t, j=j: t[j, 4] / t[j, 5]) for j in range(len(windows))]
     core = [jackknife(per, lambda t, j=j: t[j, 6] / t[j, 5]) for j in range(len(windows))]
-    fl = shape_sums(_flamant_sigma_zz(x, z), x, z, lam, windows)
+    fl = shape_sums(np.stack([flamant_zz(x, row) for row in z]), x, z, lam, windows)
     # the deepest window against the one above it: their difference per left-out run
     fall, fall_err = jackknife(per, lambda t: t[-2, 0] / t[-2, 1] - t[-1, 0] / t[-1, 1])
     status = decide(fall, fall_err)
